@@ -44,15 +44,25 @@ void makeDirs(const std::string& dir) {
   if (ec) throw IoError("cannot create folder '" + dir + "': " + ec.message());
 }
 
-std::vector<std::string> lines(const std::string& path) {
+/// The lines of a text file that hold data, with their line numbers in the file (from 1):
+/// blank lines and '#' comments are skipped, a trailing '\r' (CRLF files) is dropped.
+std::vector<std::pair<int, std::string>> dataLines(const std::string& path) {
   const std::vector<uint8_t> bytes = readFile(path);
-  std::vector<std::string> out;
+  std::vector<std::pair<int, std::string>> out;
   std::istringstream in(std::string(bytes.begin(), bytes.end()));
   std::string line;
+  int number = 0;
   while (std::getline(in, line)) {
-    if (!line.empty() && line[0] != '#') out.push_back(line);
+    ++number;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.find_first_not_of(" \t") == std::string::npos || line[0] == '#') continue;
+    out.emplace_back(number, line);
   }
   return out;
+}
+
+std::string where(const std::string& path, int line) {
+  return "'" + path + "' line " + std::to_string(line);
 }
 
 }  // namespace
@@ -201,22 +211,18 @@ void writeKittiPoses(const std::string& path, const std::vector<Eigen::Isometry3
 
 std::vector<std::pair<double, Eigen::Isometry3d>> readTumPoses(const std::string& path) {
   std::vector<std::pair<double, Eigen::Isometry3d>> out;
-  int number_of_line = 0;
-  for (const std::string& line : lines(path)) {
-    ++number_of_line;
+  for (const auto& [number, line] : dataLines(path)) {
     std::istringstream in(line);
     double v[8];
     for (double& x : v) {
       if (!(in >> x))
-        throw FormatError("'" + path + "': line " + std::to_string(number_of_line) +
-                          " is not 8 numbers");
+        throw FormatError(where(path, number) + ": not 8 numbers (TUM: t x y z qx qy qz qw)");
     }
     std::string extra;
-    if (in >> extra)
-      throw FormatError("'" + path + "': line " + std::to_string(number_of_line) +
-                        " has more than 8 numbers");
+    if (in >> extra) throw FormatError(where(path, number) + ": more than 8 numbers (TUM)");
     Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
-    if (!(q.norm() > 0.5)) throw FormatError("'" + path + "': bad quaternion");
+    if (!(q.norm() > 0.5))
+      throw FormatError(where(path, number) + ": the quaternion is not of unit length");
     Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
     p.linear() = q.normalized().toRotationMatrix();
     p.translation() = Eigen::Vector3d(v[1], v[2], v[3]);
@@ -227,22 +233,17 @@ std::vector<std::pair<double, Eigen::Isometry3d>> readTumPoses(const std::string
 
 std::vector<Eigen::Isometry3d> readKittiPoses(const std::string& path) {
   std::vector<Eigen::Isometry3d> out;
-  int number_of_line = 0;
-  for (const std::string& line : lines(path)) {
-    ++number_of_line;
+  for (const auto& [number, line] : dataLines(path)) {
     std::istringstream in(line);
     Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
     for (int r = 0; r < 3; ++r) {
       for (int c = 0; c < 4; ++c) {
         if (!(in >> m(r, c)))
-          throw FormatError("'" + path + "': line " + std::to_string(number_of_line) +
-                            " is not 12 numbers");
+          throw FormatError(where(path, number) + ": not 12 numbers (KITTI: a 3x4 matrix)");
       }
     }
     std::string extra;
-    if (in >> extra)
-      throw FormatError("'" + path + "': line " + std::to_string(number_of_line) +
-                        " has more than 12 numbers");
+    if (in >> extra) throw FormatError(where(path, number) + ": more than 12 numbers (KITTI)");
     out.emplace_back(m);
   }
   return out;
