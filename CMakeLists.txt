@@ -106,6 +106,7 @@ set(ILC_CORE_SOURCES
   src/core/keyframe_store.cpp
   # evaluation (issue 9)
   src/core/ground_truth.cpp
+  src/core/evaluation.cpp
 )
 add_library(ilc_core ${ILC_CORE_SOURCES})
 target_include_directories(ilc_core PUBLIC
@@ -183,6 +184,7 @@ set(ILC_CORE_TESTS
   keyframe_store
   # evaluation (issue 9)
   ground_truth
+  evaluation
 )
 if(ILC_CORE_ONLY)
   find_package(GTest QUIET)
