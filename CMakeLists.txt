@@ -104,6 +104,7 @@ set(ILC_CORE_SOURCES
   # loop detector (issue 6)
   src/core/geometric_verifier.cpp
   src/core/keyframe_store.cpp
+  src/core/loop_detector.cpp
 )
 add_library(ilc_core ${ILC_CORE_SOURCES})
 target_include_directories(ilc_core PUBLIC
@@ -179,6 +180,7 @@ set(ILC_CORE_TESTS
   # loop detector (issue 6)
   geometric_verifier
   keyframe_store
+  loop_detector
 )
 if(ILC_CORE_ONLY)
   find_package(GTest QUIET)

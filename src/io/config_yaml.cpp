@@ -187,4 +187,192 @@ SensorPreset loadSensorPreset(const std::string& name_or_path) {
   }
 }
 
+namespace {
+
+/// A relative path in a file is relative to that file's folder.
+std::string resolvePath(const std::string& path, const std::string& base_dir) {
+  if (path.empty() || path[0] == '/' || base_dir.empty()) return path;
+  return base_dir + "/" + path;
+}
+
+FeatureConfig featureConfigFromYaml(const YAML::Node& node, const std::string& base_dir) {
+  const std::string p = "features.";
+  rejectUnknownKeys(node, p,
+                    {"extractor", "detector", "model", "vertical_upsample", "seam_padding",
+                     "max_invalid_fraction", "fast", "orb", "brisk", "surf", "learned"});
+  ExtractorType type = ExtractorType::kOrb;
+  readEnum(node, p, "extractor", &parseExtractorType, type);
+  FeatureConfig c = FeatureConfig::paperPreset(type);
+  KeypointDetector detector = c.brisk.detector;
+  if (node["detector"]) {
+    readEnum(node, p, "detector", &parseKeypointDetector, detector);
+    c.brisk.detector = detector;
+    c.surf.detector = detector;
+  }
+  readKey(node, p, "vertical_upsample", c.vertical_upsample);
+  readKey(node, p, "seam_padding", c.seam_padding);
+  readKey(node, p, "max_invalid_fraction", c.max_invalid_fraction);
+  if (const YAML::Node n = node["fast"]) {
+    const std::string q = p + "fast.";
+    rejectUnknownKeys(n, q, {"threshold", "nonmax_suppression"});
+    readKey(n, q, "threshold", c.fast.threshold);
+    readKey(n, q, "nonmax_suppression", c.fast.nonmax_suppression);
+  }
+  if (const YAML::Node n = node["orb"]) {
+    const std::string q = p + "orb.";
+    rejectUnknownKeys(
+        n, q,
+        {"features", "scale_factor", "levels", "edge_threshold", "patch_size", "harris_score"});
+    readKey(n, q, "features", c.orb.features);
+    readKey(n, q, "scale_factor", c.orb.scale_factor);
+    readKey(n, q, "levels", c.orb.levels);
+    readKey(n, q, "edge_threshold", c.orb.edge_threshold);
+    readKey(n, q, "patch_size", c.orb.patch_size);
+    readKey(n, q, "harris_score", c.orb.harris_score);
+  }
+  if (const YAML::Node n = node["brisk"]) {
+    const std::string q = p + "brisk.";
+    rejectUnknownKeys(n, q, {"threshold", "octaves", "pattern_scale", "max_features"});
+    readKey(n, q, "threshold", c.brisk.threshold);
+    readKey(n, q, "octaves", c.brisk.octaves);
+    readKey(n, q, "pattern_scale", c.brisk.pattern_scale);
+    readKey(n, q, "max_features", c.brisk.max_features);
+  }
+  if (const YAML::Node n = node["surf"]) {
+    const std::string q = p + "surf.";
+    rejectUnknownKeys(n, q,
+                      {"hessian_threshold", "octaves", "octave_layers", "upright",
+                       "fast_filter_size", "max_features"});
+    readKey(n, q, "hessian_threshold", c.surf.hessian_threshold);
+    readKey(n, q, "octaves", c.surf.octaves);
+    readKey(n, q, "octave_layers", c.surf.octave_layers);
+    readKey(n, q, "upright", c.surf.upright);
+    readKey(n, q, "fast_filter_size", c.surf.fast_filter_size);
+    readKey(n, q, "max_features", c.surf.max_features);
+  }
+  if (const YAML::Node n = node["learned"]) {
+    const std::string q = p + "learned.";
+    rejectUnknownKeys(
+        n, q,
+        {"min_probability", "max_features", "nms_radius", "border", "input_multiple", "cell_size"});
+    readKey(n, q, "min_probability", c.learned.min_probability);
+    readKey(n, q, "max_features", c.learned.max_features);
+    readKey(n, q, "nms_radius", c.learned.nms_radius);
+    readKey(n, q, "border", c.learned.border);
+    readKey(n, q, "input_multiple", c.learned.input_multiple);
+    readKey(n, q, "cell_size", c.learned.cell_size);
+  }
+  std::string model;
+  readKey(node, p, "model", model);
+  if (type == ExtractorType::kLearned) {
+    if (model.empty()) {
+      const char* dir = std::getenv("ILC_MODELS_DIR");
+      if (dir == nullptr) {
+        throw ConfigError(
+            "features.model is not set and ILC_MODELS_DIR is not set: the learned extractor "
+            "needs an ONNX model");
+      }
+      c.learned.model_path = std::string(dir) + "/alike_t/alike_t.onnx";
+    } else {
+      c.learned.model_path = resolvePath(model, base_dir);
+    }
+    if (!isFile(c.learned.model_path)) {
+      throw ConfigError("features.model = '" + c.learned.model_path + "' is not a file");
+    }
+  }
+  return c;
+}
+
+}  // namespace
+
+DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::string& what,
+                                          const std::string& base_dir) {
+  try {
+    DetectorSettings s;
+    if (!node || node.IsNull()) {
+      s.preset = loadSensorPreset("os1-64");
+      s.detector.projection = s.preset.projection;
+      return s;
+    }
+    rejectUnknownKeys(node, "",
+                      {"sensor", "projection", "cloud", "features", "index", "hbst", "vocabulary",
+                       "bow_normalise", "exclusion_window", "top_k", "min_score", "verification",
+                       "matcher", "verifier", "database_dir", "read_only", "snapshot_interval"});
+    std::string sensor = "os1-64";
+    readKey(node, "", "sensor", sensor);
+    s.preset = loadSensorPreset(
+        resolvePath(sensor, isFile(resolvePath(sensor, base_dir)) ? base_dir : std::string()));
+    if (node["projection"]) {
+      s.preset.projection = projectionConfigFromYaml(node["projection"], s.preset.projection);
+    }
+    if (node["cloud"]) s.preset.cloud = decodeOptionsFromYaml(node["cloud"], s.preset.cloud);
+    LoopDetectorConfig& d = s.detector;
+    d.projection = s.preset.projection;
+    if (node["features"]) d.features = featureConfigFromYaml(node["features"], base_dir);
+    readEnum(node, "", "index", &parseIndexType, d.index);
+    if (const YAML::Node n = node["hbst"]) {
+      rejectUnknownKeys(n, "hbst.",
+                        {"max_leaf_size", "max_imbalance", "match_distance", "split_retry_growth"});
+      readKey(n, "hbst.", "max_leaf_size", d.hbst.max_leaf_size);
+      readKey(n, "hbst.", "max_imbalance", d.hbst.max_imbalance);
+      readKey(n, "hbst.", "match_distance", d.hbst.match_distance);
+      readKey(n, "hbst.", "split_retry_growth", d.hbst.split_retry_growth);
+    }
+    readKey(node, "", "vocabulary", d.vocabulary_path);
+    d.vocabulary_path = resolvePath(d.vocabulary_path, base_dir);
+    readKey(node, "", "bow_normalise", d.bow_normalise);
+    readKey(node, "", "exclusion_window", d.exclusion_window);
+    readKey(node, "", "top_k", d.top_k);
+    readKey(node, "", "min_score", d.min_score);
+    readKey(node, "", "verification", d.verification);
+    if (const YAML::Node n = node["matcher"]) {
+      rejectUnknownKeys(n, "matcher.", {"ratio", "max_hamming", "max_l2", "mutual"});
+      readKey(n, "matcher.", "ratio", d.matcher.ratio);
+      readKey(n, "matcher.", "max_hamming", d.matcher.max_hamming);
+      readKey(n, "matcher.", "max_l2", d.matcher.max_l2);
+      readKey(n, "matcher.", "mutual", d.matcher.mutual);
+    }
+    if (const YAML::Node n = node["verifier"]) {
+      rejectUnknownKeys(n, "verifier.",
+                        {"max_iterations", "confidence", "inlier_distance", "min_inliers",
+                         "min_inlier_ratio", "min_sample_spread", "refine_iterations", "seed"});
+      VerifierConfig& v = d.verifier;
+      readKey(n, "verifier.", "max_iterations", v.max_iterations);
+      readKey(n, "verifier.", "confidence", v.confidence);
+      readKey(n, "verifier.", "inlier_distance", v.inlier_distance);
+      readKey(n, "verifier.", "min_inliers", v.min_inliers);
+      readKey(n, "verifier.", "min_inlier_ratio", v.min_inlier_ratio);
+      readKey(n, "verifier.", "min_sample_spread", v.min_sample_spread);
+      readKey(n, "verifier.", "refine_iterations", v.refine_iterations);
+      readKey(n, "verifier.", "seed", v.seed);
+    }
+    readKey(node, "", "database_dir", d.database_dir);
+    readKey(node, "", "read_only", d.read_only);
+    readKey(node, "", "snapshot_interval", d.snapshot_interval);
+    const std::vector<std::string> problems = d.validate();
+    if (!problems.empty()) {
+      std::string text = "invalid loop detector configuration:";
+      for (const auto& problem : problems) text += "\n  " + problem;
+      throw ConfigError(text);
+    }
+    return s;
+  } catch (const ConfigError& e) {
+    throw ConfigError(what + ": " + e.what());
+  }
+}
+
+DetectorSettings loadDetectorSettings(const std::string& path_in) {
+  const std::string path = path_in.empty() ? configDir() + "/loop_closure.yaml" : path_in;
+  if (!isFile(path)) throw ConfigError("configuration file '" + path + "' does not exist");
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError("cannot parse '" + path + "': " + e.what());
+  }
+  const auto slash = path.find_last_of('/');
+  const std::string dir = slash == std::string::npos ? "." : path.substr(0, slash);
+  return detectorSettingsFromYaml(root, "'" + path + "'", dir);
+}
+
 }  // namespace ilc

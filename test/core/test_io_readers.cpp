@@ -121,3 +121,66 @@ TEST(ConfigYaml, ErrorsNameTheKeyAndTheAllowedValues) {
 
 }  // namespace
 }  // namespace ilc
+
+namespace ilc {
+namespace {
+
+std::string settingsError(const std::string& yaml) {
+  try {
+    detectorSettingsFromYaml(YAML::Load(yaml), "test");
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(DetectorSettings, ThePackageFileGivesTheDocumentedDefaults) {
+  const DetectorSettings s = loadDetectorSettings("");
+  EXPECT_EQ(s.preset.name, "os1-64");
+  EXPECT_EQ(s.detector.projection.height, s.preset.projection.height);
+  EXPECT_EQ(s.detector.features.type, ExtractorType::kOrb);
+  EXPECT_EQ(s.detector.features.vertical_upsample, 2);
+  EXPECT_EQ(s.detector.index, IndexType::kHbst);
+  EXPECT_EQ(s.detector.hbst.match_distance, 25U);
+  EXPECT_EQ(s.detector.exclusion_window, 120);
+  EXPECT_EQ(s.detector.top_k, 5);
+  EXPECT_TRUE(s.detector.verification);
+  // The file states the code's defaults (a changed default must be changed in both).
+  const LoopDetectorConfig defaults;
+  EXPECT_EQ(s.detector.matcher.ratio, defaults.matcher.ratio);
+  EXPECT_EQ(s.detector.matcher.max_hamming, defaults.matcher.max_hamming);
+  EXPECT_EQ(s.detector.matcher.mutual, defaults.matcher.mutual);
+  EXPECT_EQ(s.detector.verifier.min_inliers, defaults.verifier.min_inliers);
+  EXPECT_EQ(s.detector.verifier.inlier_distance, defaults.verifier.inlier_distance);
+  EXPECT_EQ(s.detector.snapshot_interval, defaults.snapshot_interval);
+  EXPECT_TRUE(s.detector.database_dir.empty());
+}
+
+TEST(DetectorSettings, KeysOverrideThePresetAndErrorsNameKeyValueAndAllowedValues) {
+  const DetectorSettings s = detectorSettingsFromYaml(
+      YAML::Load("{sensor: hdl64e, projection: {width: 2048}, features: {extractor: brisk},"
+                 " exclusion_window: 50, verifier: {min_inliers: 20}}"),
+      "test");
+  EXPECT_EQ(s.preset.name, "hdl64e");
+  EXPECT_EQ(s.detector.projection.width, 2048);
+  EXPECT_EQ(s.detector.features.type, ExtractorType::kBrisk);
+  EXPECT_EQ(s.detector.exclusion_window, 50);
+  EXPECT_EQ(s.detector.verifier.min_inliers, 20);
+
+  EXPECT_EQ(settingsError("{top_k: 0}"),
+            "test: invalid loop detector configuration:\n  top_k = 0 is not allowed (1 or more)");
+  EXPECT_NE(settingsError("{index: tree}").find("index 'tree' is not one of hbst, bow"),
+            std::string::npos);
+  EXPECT_NE(settingsError("{verifer: {}}").find("unknown key 'verifer'"), std::string::npos);
+  EXPECT_NE(settingsError("{matcher: {ratio: 2}}").find("matcher.ratio = 2 is not allowed"),
+            std::string::npos);
+  EXPECT_NE(settingsError("{features: {extractor: surf}}").find("HBST needs binary"),
+            std::string::npos);
+  EXPECT_NE(settingsError("{index: bow}").find("vocabulary"), std::string::npos);
+  EXPECT_NE(settingsError("{sensor: os9-1}").find("unknown sensor 'os9-1'"), std::string::npos);
+  EXPECT_NE(settingsError("{top_k: many}").find("top_k = 'many' has the wrong type"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace ilc

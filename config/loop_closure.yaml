@@ -1,0 +1,45 @@
+# Loop detector configuration (every key is optional; these are the defaults).
+# Read by `ilc match --config`, `ilc evaluate --config` and the nodelet (as its private
+# parameters). Unknown keys are errors. Relative paths are relative to this file's folder.
+
+# Sensor preset (config/sensors/<name>.yaml, dashes for underscores) or a preset file; sets the
+# projection and how cloud fields are read. `projection:` and `cloud:` maps override its keys.
+sensor: os1-64
+
+features:
+  extractor: orb          # orb | brisk | surf | learned (the paper's Table I settings)
+  vertical_upsample: 2    # rows x2 before extraction: ORB's 8 levels fit a 64-row panorama
+  # detector: fast        # brisk/surf keypoints: fast (paper) | native (scale space)
+  # model: ../models/alike_t.onnx   # learned: ONNX file (default $ILC_MODELS_DIR/alike_t/alike_t.onnx)
+
+index: hbst               # hbst (binary descriptors) | bow (needs `vocabulary`)
+hbst:
+  max_leaf_size: 50       # N_max, descriptors
+  max_imbalance: 0.1      # delta_max
+  match_distance: 25      # tau, bits
+# vocabulary: vocabulary.bin   # bow: made with `ilc train-vocabulary`
+bow_normalise: false      # bow: divide by the score against the previous scan
+
+exclusion_window: 120     # candidates among the most recent N scans are ignored (paper: 120)
+top_k: 5                  # candidates verified per scan
+min_score: 0.0            # retrieval score a candidate needs, 0..1
+verification: true        # false: the paper's pure retrieval (best candidate, unverified)
+
+matcher:                  # query-candidate descriptor pairs for verification
+  ratio: 0.95             # Lowe's ratio test (1 = off)
+  max_hamming: 64         # bits, binary descriptors
+  max_l2: 0.7             # float descriptors
+  mutual: false           # keep only mutual nearest neighbours
+
+verifier:                 # RANSAC on 3D-3D pairs (the keypoints' 3D points)
+  max_iterations: 500
+  inlier_distance: 0.5    # metres
+  min_inliers: 15
+  min_inlier_ratio: 0.25
+  min_sample_spread: 0.5  # metres, sides of a minimal sample's triangle
+  refine_iterations: 3
+  seed: 42
+
+database_dir: ""          # "" = in memory; a folder = persistent, crash-safe database
+read_only: false          # true: localise against a saved database without inserting
+snapshot_interval: 500    # keyframes between index snapshots (0 = only on shutdown)

@@ -1,0 +1,490 @@
+/// Tests of the loop detector on real KITTI scans (HDL-64E, ../shared/data/kitti00): the scan
+/// against itself seen from displaced poses, the exclusion window, sessions, read-only mode, the
+/// persistent database (reopen, snapshot missing / truncated / corrupted / stale, incompatible
+/// configuration, corrupted SQLite) and a SIGKILL crash test.
+
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "intensity_loop_closure/core/binary_io.h"
+#include "intensity_loop_closure/core/loop_detector.h"
+#include "intensity_loop_closure/core/panorama_builder.h"
+#include "test_data.h"
+
+namespace ilc {
+namespace {
+
+std::string tempDir() {
+  std::string pattern = ::testing::TempDir() + "/ilc_detector_XXXXXX";
+  char* made = ::mkdtemp(pattern.data());
+  EXPECT_NE(made, nullptr);
+  return pattern;
+}
+
+Eigen::Isometry3d poseXYYaw(double x, double y, double yaw_deg) {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.translate(Eigen::Vector3d(x, y, 0.0));
+  t.rotate(Eigen::AngleAxisd(yaw_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()));
+  return t;
+}
+
+/// The scan as seen by a sensor at @p pose in the original sensor's frame.
+PointBuffer seenFrom(const PointBuffer& scan, const Eigen::Isometry3d& pose) {
+  PointBuffer out = scan;
+  const Eigen::Isometry3d inv = pose.inverse();
+  for (std::size_t i = 0; i < scan.size(); ++i) {
+    const Eigen::Vector3d p = inv * Eigen::Vector3d(scan.x[i], scan.y[i], scan.z[i]);
+    out.x[i] = static_cast<float>(p.x());
+    out.y[i] = static_cast<float>(p.y());
+    out.z[i] = static_cast<float>(p.z());
+  }
+  return out;
+}
+
+double translationError(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  return (a.translation() - b.translation()).norm();
+}
+
+double rotationErrorDeg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  return Eigen::AngleAxisd(a.rotation().transpose() * b.rotation()).angle() * 180.0 / M_PI;
+}
+
+LoopDetectorConfig kittiConfig() {
+  LoopDetectorConfig c;
+  c.projection = test::sensorPreset("hdl64e");
+  c.features = FeatureConfig::paperPreset(ExtractorType::kOrb);
+  c.features.vertical_upsample = 2;
+  return c;
+}
+
+/// A sequence of real scans: the KITTI frames, each seen from a few displaced poses, so that
+/// later scans revisit earlier ones.
+struct Sequence {
+  std::vector<PointBuffer> scans;
+  std::vector<Eigen::Isometry3d> poses;
+};
+
+const Sequence& sequence() {
+  static const Sequence s = [] {
+    Sequence seq;
+    const int frames[] = {0, 5, 15};
+    const Eigen::Isometry3d offsets[] = {poseXYYaw(0, 0, 0), poseXYYaw(1.5, 0.5, 20),
+                                         poseXYYaw(-1.0, 1.0, -40), poseXYYaw(2.0, -1.0, 90)};
+    std::vector<PointBuffer> base;
+    for (const int f : frames) base.push_back(test::loadKittiScan(f));
+    for (const auto& offset : offsets) {
+      for (std::size_t f = 0; f < base.size(); ++f) {
+        seq.scans.push_back(seenFrom(base[f], offset));
+        seq.poses.push_back(offset);
+      }
+    }
+    return seq;
+  }();
+  return s;
+}
+
+class LoopDetectorTest : public ::testing::Test {
+ protected:
+  void SetUp() override { ILC_SHARED_DATA_OR_SKIP(data_); }
+  std::string data_;
+};
+
+TEST_F(LoopDetectorTest, RecoversTheDisplacementOfARealScanSeenFromAnotherPose) {
+  const PointBuffer scan = test::loadKittiScan(0);
+  LoopDetector detector(kittiConfig());
+  detector.process(scan.view(), 0.0);
+  struct Case {
+    double x, y, yaw;
+  };
+  // 1-3 m away, up to 180 degrees of yaw. Measured errors: 0.008-0.16 m, 0.02-0.37 degrees,
+  // 18-234 inliers.
+  const Case cases[] = {{1.0, 0.0, 0.0},      {0.0, 0.0, 90.0},  {2.0, 0.0, 0.0},
+                        {0.0, 2.0, 45.0},     {-2.0, 1.5, 90.0}, {3.0, 0.0, 180.0},
+                        {-1.0, -2.5, -135.0}, {0.5, 1.0, -170.0}};
+  for (const Case& c : cases) {
+    const Eigen::Isometry3d truth = poseXYYaw(c.x, c.y, c.yaw);
+    const DetectionResult r = detector.compare(seenFrom(scan, truth).view(), 1.0, 0);
+    SCOPED_TRACE("pose " + std::to_string(c.x) + ", " + std::to_string(c.y) + ", yaw " +
+                 std::to_string(c.yaw));
+    ASSERT_EQ(r.candidates.size(), 1U);
+    ASSERT_EQ(r.loop_closures.size(), 1U) << r.candidates[0].reason;
+    const LoopClosure& lc = r.loop_closures[0];
+    EXPECT_EQ(lc.query_id, 1U);
+    EXPECT_EQ(lc.match_id, 0U);
+    EXPECT_TRUE(lc.verified);
+    EXPECT_GE(lc.inliers, 15);
+    // transform = pose of the query sensor in the match sensor frame = the displacement.
+    EXPECT_LT(translationError(lc.transform, truth), 0.2);
+    EXPECT_LT(rotationErrorDeg(lc.transform, truth), 2.0);
+    EXPECT_GT(lc.covariance(0, 0), 0.0);
+    EXPECT_LT(lc.covariance(0, 0), 0.01);
+    EXPECT_EQ(static_cast<int>(lc.inlier_pairs.size()), lc.inliers);
+  }
+  EXPECT_EQ(detector.size(), 1U);  // compare() never inserts
+}
+
+TEST_F(LoopDetectorTest, RetrievesAndVerifiesARotatedRevisit) {
+  const PointBuffer scan = test::loadKittiScan(0);
+  LoopDetectorConfig config = kittiConfig();
+  config.exclusion_window = 0;
+  LoopDetector detector(config);
+  detector.process(test::loadKittiScan(15).view(), 0.0);
+  detector.process(scan.view(), 1.0);
+  const Eigen::Isometry3d truth = poseXYYaw(1.0, 0.0, 90.0);
+  const DetectionResult r = detector.process(seenFrom(scan, truth).view(), 2.0);
+  ASSERT_FALSE(r.candidates.empty());
+  EXPECT_EQ(r.candidates[0].match_id, 1U);
+  ASSERT_FALSE(r.loop_closures.empty());
+  EXPECT_EQ(r.loop_closures[0].match_id, 1U);
+  EXPECT_LT(translationError(r.loop_closures[0].transform, truth), 0.2);
+  EXPECT_LT(rotationErrorDeg(r.loop_closures[0].transform, truth), 2.0);
+}
+
+TEST_F(LoopDetectorTest, RejectsAnUnrelatedRealScan) {
+  // Frames 0 and 15 of KITTI 00 are 9 m apart on a street with different facades in view; their
+  // descriptor pairs do not agree on one rigid motion.
+  LoopDetectorConfig config = kittiConfig();
+  config.exclusion_window = 0;
+  LoopDetector detector(config);
+  detector.process(test::loadKittiScan(0).view(), 0.0);
+  // Frame 15 turned by 180 degrees and moved: what it shares with frame 0 no longer lines up.
+  const DetectionResult r =
+      detector.process(seenFrom(test::loadKittiScan(15), poseXYYaw(-30, 10, 180)).view(), 1.0);
+  EXPECT_TRUE(r.loop_closures.empty());
+  for (const LoopCandidate& c : r.candidates) {
+    EXPECT_FALSE(c.accepted);
+    EXPECT_FALSE(c.reason.empty());
+  }
+}
+
+TEST_F(LoopDetectorTest, IgnoresCandidatesInsideTheExclusionWindow) {
+  const PointBuffer scan = test::loadKittiScan(0);
+  LoopDetectorConfig config = kittiConfig();
+  config.exclusion_window = 3;
+  LoopDetector detector(config);
+  for (int i = 0; i < 4; ++i) {
+    const DetectionResult r = detector.process(scan.view(), i);
+    EXPECT_TRUE(r.candidates.empty()) << "scan " << i;
+    EXPECT_EQ(r.keyframe_id, static_cast<uint64_t>(i));
+  }
+  // Scan 4 may match scan 0 only (1, 2 and 3 are the last 3).
+  const DetectionResult r = detector.process(scan.view(), 4.0);
+  ASSERT_EQ(r.candidates.size(), 1U);
+  EXPECT_EQ(r.candidates[0].match_id, 0U);
+  ASSERT_EQ(r.loop_closures.size(), 1U);
+  EXPECT_EQ(r.loop_closures[0].match_id, 0U);
+  // The same scan again: the transform is the identity.
+  EXPECT_LT(r.loop_closures[0].transform.translation().norm(), 0.02);
+  EXPECT_GT(r.timings.total_ms, 0.0);
+  EXPECT_GT(r.timings.extraction_ms, 0.0);
+  EXPECT_EQ(detector.size(), 5U);
+}
+
+TEST_F(LoopDetectorTest, WithoutVerificationReportsTheBestCandidateUnverified) {
+  const PointBuffer scan = test::loadKittiScan(0);
+  LoopDetectorConfig config = kittiConfig();
+  config.exclusion_window = 0;
+  config.verification = false;
+  LoopDetector detector(config);
+  detector.process(test::loadKittiScan(15).view(), 0.0);
+  detector.process(scan.view(), 1.0);
+  const DetectionResult r = detector.process(scan.view(), 2.0);
+  ASSERT_FALSE(r.candidates.empty());
+  EXPECT_EQ(r.candidates[0].match_id, 1U);  // the identical scan scores best
+  EXPECT_GT(r.candidates[0].score, 0.9);
+  if (r.candidates.size() > 1) {
+    EXPECT_LT(r.candidates[1].score, 0.1);
+  }
+  ASSERT_EQ(r.loop_closures.size(), 1U);
+  EXPECT_FALSE(r.loop_closures[0].verified);
+  EXPECT_EQ(r.loop_closures[0].match_id, 1U);
+  EXPECT_EQ(r.loop_closures[0].inliers, 0);
+}
+
+/// The candidates (id, score) the detector gives each scan of the sequence, querying only.
+std::vector<std::vector<std::pair<uint64_t, double>>> queryAll(LoopDetector& detector) {
+  std::vector<std::vector<std::pair<uint64_t, double>>> all;
+  for (const PointBuffer& scan : sequence().scans) {
+    const DetectionResult r = detector.process(scan.view(), 0.0);
+    std::vector<std::pair<uint64_t, double>> c;
+    for (const LoopCandidate& k : r.candidates) c.emplace_back(k.match_id, k.score);
+    all.push_back(c);
+  }
+  return all;
+}
+
+LoopDetectorConfig databaseConfig(const std::string& dir) {
+  LoopDetectorConfig c = kittiConfig();
+  c.database_dir = dir;
+  c.exclusion_window = 2;
+  c.snapshot_interval = 4;
+  return c;
+}
+
+/// Fills a database with the first @p n scans of the sequence.
+void fill(const std::string& dir, std::size_t n) {
+  LoopDetector detector(databaseConfig(dir));
+  for (std::size_t i = 0; i < n; ++i) {
+    detector.process(sequence().scans[i].view(), static_cast<double>(i), sequence().poses[i]);
+  }
+}
+
+/// What a read-only detector over @p dir answers for every scan, and the log lines it wrote.
+std::vector<std::vector<std::pair<uint64_t, double>>> answers(const std::string& dir,
+                                                              std::vector<std::string>* log) {
+  LoopDetectorConfig c = databaseConfig(dir);
+  c.read_only = true;
+  LoopDetector detector(c, [&](const std::string& line) {
+    if (log) log->push_back(line);
+  });
+  return queryAll(detector);
+}
+
+bool anyContains(const std::vector<std::string>& lines, const std::string& text) {
+  for (const auto& l : lines) {
+    if (l.find(text) != std::string::npos) return true;
+  }
+  return false;
+}
+
+TEST_F(LoopDetectorTest, DatabasePersistsAcrossRunsAndSessions) {
+  const std::string dir = tempDir();
+  fill(dir, 6);
+  {
+    LoopDetector detector(databaseConfig(dir));
+    EXPECT_EQ(detector.size(), 6U);
+    EXPECT_EQ(detector.session(), 2U);
+    EXPECT_EQ(detector.keyframe(3).stamp, 3.0);
+    ASSERT_TRUE(detector.keyframe(3).pose.has_value());
+    // Scan 6 is frame 0 seen from offset 2; the previous session's scans 0 and 3 show the same
+    // place and are not excluded by the window (it covers the current session only).
+    const DetectionResult r = detector.process(sequence().scans[6].view(), 6.0);
+    EXPECT_EQ(r.session, 2U);
+    EXPECT_EQ(r.keyframe_id, 6U);
+    ASSERT_FALSE(r.loop_closures.empty());
+    const LoopClosure& lc = r.loop_closures[0];
+    EXPECT_TRUE(lc.match_id == 0U || lc.match_id == 3U) << lc.match_id;
+    EXPECT_EQ(lc.match_session, 1U);
+    EXPECT_EQ(lc.query_session, 2U);
+    const Eigen::Isometry3d truth = sequence().poses[lc.match_id].inverse() * sequence().poses[6];
+    EXPECT_LT(translationError(lc.transform, truth), 0.2);
+  }
+  // Read-only: queries, never inserts.
+  LoopDetectorConfig ro = databaseConfig(dir);
+  ro.read_only = true;
+  LoopDetector reader(ro);
+  EXPECT_EQ(reader.size(), 7U);
+  const DetectionResult r = reader.process(sequence().scans[7].view(), 7.0);
+  EXPECT_FALSE(r.inserted);
+  EXPECT_EQ(reader.size(), 7U);
+  EXPECT_FALSE(r.loop_closures.empty());
+}
+
+TEST_F(LoopDetectorTest, MissingTruncatedCorruptedOrStaleSnapshotsAreRebuilt) {
+  const std::string dir = tempDir();
+  fill(dir, 9);  // snapshot every 4: covers 8 keyframes, then 9 on shutdown
+  std::vector<std::string> log;
+  const auto reference = answers(dir, &log);
+  EXPECT_TRUE(log.empty()) << log[0];
+  const std::string snapshot = dir + "/" + LoopDetector::kSnapshotFile;
+  const std::vector<uint8_t> good = readFile(snapshot);
+
+  // Missing.
+  std::remove(snapshot.c_str());
+  log.clear();
+  EXPECT_EQ(answers(dir, &log), reference);
+  EXPECT_TRUE(anyContains(log, "missing: rebuilding the index from 9 keyframes"));
+
+  // Truncated.
+  writeFileAtomic(
+      snapshot, std::vector<uint8_t>(good.begin(),
+                                     good.begin() + static_cast<std::ptrdiff_t>(good.size() / 2)));
+  log.clear();
+  EXPECT_EQ(answers(dir, &log), reference);
+  EXPECT_TRUE(anyContains(log, "corrupted")) << (log.empty() ? "" : log[0]);
+
+  // One flipped byte.
+  std::vector<uint8_t> flipped = good;
+  flipped[flipped.size() / 2] ^= 0x40;
+  writeFileAtomic(snapshot, flipped);
+  log.clear();
+  EXPECT_EQ(answers(dir, &log), reference);
+  EXPECT_TRUE(anyContains(log, "corrupted"));
+
+  // Stale: a snapshot of 9 keyframes in a database of 4.
+  const std::string small = tempDir();
+  fill(small, 4);
+  writeFileAtomic(small + "/" + LoopDetector::kSnapshotFile, good);
+  log.clear();
+  answers(small, &log);
+  EXPECT_TRUE(anyContains(log, "stale (covers 9 keyframes, the database has 4)"));
+
+  // An older snapshot is extended by replaying the keyframes stored after it.
+  const std::string older = tempDir();
+  fill(older, 4);
+  const std::vector<uint8_t> four = readFile(older + "/" + LoopDetector::kSnapshotFile);
+  writeFileAtomic(snapshot, four);
+  log.clear();
+  EXPECT_EQ(answers(dir, &log), reference);
+  EXPECT_TRUE(anyContains(log, "covers 4 keyframes: replayed the 5 stored after it"));
+}
+
+TEST_F(LoopDetectorTest, AnIncompatibleConfigurationIsAClearError) {
+  const std::string dir = tempDir();
+  fill(dir, 2);
+  LoopDetectorConfig brisk = databaseConfig(dir);
+  brisk.features = FeatureConfig::paperPreset(ExtractorType::kBrisk);
+  try {
+    LoopDetector detector(brisk);
+    FAIL() << "opened an ORB database with BRISK";
+  } catch (const ShapeMismatch& e) {
+    const std::string what = e.what();
+    // The first differing key, with both values.
+    EXPECT_NE(what.find("descriptor = binary 32 bytes"), std::string::npos) << what;
+    EXPECT_NE(what.find("descriptor = binary 64 bytes"), std::string::npos) << what;
+  }
+  LoopDetectorConfig tau = databaseConfig(dir);
+  tau.hbst.match_distance = 30;
+  EXPECT_THROW(LoopDetector{tau}, ShapeMismatch);
+}
+
+TEST_F(LoopDetectorTest, ACorruptedDatabaseFileIsAClearError) {
+  const std::string dir = tempDir();
+  fill(dir, 3);
+  {
+    std::fstream f(dir + "/" + KeyframeStore::kFileName,
+                   std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(0);
+    f.write("this is not SQLite", 18);
+  }
+  try {
+    LoopDetector detector(databaseConfig(dir));
+    FAIL() << "opened a corrupted database";
+  } catch (const StoreError& e) {
+    EXPECT_NE(std::string(e.what()).find(dir), std::string::npos) << e.what();
+  }
+}
+
+TEST(LoopDetectorConfig, ValidateNamesParameterValueAndAllowedValues) {
+  LoopDetectorConfig c;
+  c.exclusion_window = -1;
+  c.top_k = 0;
+  c.index = IndexType::kBow;
+  const auto problems = c.validate();
+  ASSERT_EQ(problems.size(), 3U);
+  EXPECT_NE(problems[0].find("vocabulary"), std::string::npos);
+  EXPECT_EQ(problems[1], "exclusion_window = -1 is not allowed (0 or more scans)");
+  EXPECT_EQ(problems[2], "top_k = 0 is not allowed (1 or more)");
+  LoopDetectorConfig surf;
+  surf.features = FeatureConfig::paperPreset(ExtractorType::kSurf);
+  ASSERT_EQ(surf.validate().size(), 1U);
+  EXPECT_NE(surf.validate()[0].find("HBST needs binary"), std::string::npos);
+  EXPECT_THROW(LoopDetector{surf}, std::invalid_argument);
+}
+
+TEST(LoopDetectorMatcher, PairsNearestNeighboursWithinTheDistanceThatPassTheRatioTest) {
+  cv::Mat a = cv::Mat::zeros(3, 32, CV_8UC1);
+  cv::Mat b = cv::Mat::zeros(3, 32, CV_8UC1);
+  a.at<uint8_t>(0, 0) = 0xFF;  // a0 = b0 exactly
+  b.at<uint8_t>(0, 0) = 0xFF;
+  a.row(1).setTo(0xF0);  // a1 = b1 exactly
+  b.row(1).setTo(0xF0);
+  a.row(2).setTo(0x0F);  // a2 is 128 bits from b2: beyond max_hamming
+  b.row(2).setTo(0xFF);
+  b.at<uint8_t>(2, 0) = 0x0F;
+  MatcherConfig config;
+  const auto pairs = LoopDetector::matchDescriptors(a, b, config);
+  ASSERT_EQ(pairs.size(), 2U);
+  EXPECT_EQ(pairs[0], std::make_pair(0, 0));
+  EXPECT_EQ(pairs[1], std::make_pair(1, 1));
+}
+
+// ---- crash safety ---------------------------------------------------------------------------
+
+/// The child of the crash test: runs the detector over the sequence in ILC_CRASH_CHILD_DIR and
+/// writes each keyframe id to stdout once process() has returned it (i.e. reported it).
+TEST(LoopDetectorCrashChild, Run) {
+  const char* dir = std::getenv("ILC_CRASH_CHILD_DIR");
+  if (dir == nullptr) GTEST_SKIP() << "only runs as the child of the crash test";
+  LoopDetector detector(databaseConfig(dir));
+  const Sequence& seq = sequence();
+  for (std::size_t i = 0; i < seq.scans.size(); ++i) {
+    const DetectionResult r = detector.process(seq.scans[i].view(), static_cast<double>(i));
+    std::printf("reported %llu\n", static_cast<unsigned long long>(r.keyframe_id));
+    std::fflush(stdout);
+  }
+  // Never reached in the test: the parent kills it first; the sleep keeps it alive until then.
+  ::sleep(60);
+}
+
+TEST_F(LoopDetectorTest, SigkillMidRunLosesNothingThatWasReported) {
+  for (const std::size_t kill_after : {1U, 5U, 9U}) {
+    SCOPED_TRACE("killed after " + std::to_string(kill_after) + " reports");
+    const std::string dir = tempDir();
+    int out[2];
+    ASSERT_EQ(::pipe(out), 0);
+    const pid_t child = ::fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      ::dup2(out[1], STDOUT_FILENO);
+      ::close(out[0]);
+      ::close(out[1]);
+      ::setenv("ILC_CRASH_CHILD_DIR", dir.c_str(), 1);
+      ::execl("/proc/self/exe", "test_loop_detector", "--gtest_filter=LoopDetectorCrashChild.Run",
+              static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+    ::close(out[1]);
+    FILE* lines = ::fdopen(out[0], "r");
+    std::size_t reported = 0;
+    char line[256];
+    while (reported < kill_after && std::fgets(line, sizeof line, lines) != nullptr) {
+      unsigned long long id = 0;
+      if (std::sscanf(line, "reported %llu", &id) == 1) {
+        EXPECT_EQ(id, reported);
+        ++reported;
+      }
+    }
+    // The child may be in the middle of the next scan (extraction, commit or snapshot).
+    ::kill(child, SIGKILL);
+    int status = 0;
+    ::waitpid(child, &status, 0);
+    std::fclose(lines);
+    ASSERT_TRUE(WIFSIGNALED(status)) << "child exited with " << status;
+    ASSERT_EQ(reported, kill_after);
+
+    // Reopened: every reported keyframe is there (and perhaps the one being committed).
+    std::vector<std::string> log;
+    LoopDetectorConfig ro = databaseConfig(dir);
+    ro.read_only = true;
+    auto reopened =
+        std::make_unique<LoopDetector>(ro, [&](const std::string& l) { log.push_back(l); });
+    ASSERT_GE(reopened->size(), kill_after);
+    ASSERT_LE(reopened->size(), kill_after + 1);
+    const std::size_t stored = reopened->size();
+    for (std::size_t i = 0; i < stored; ++i) EXPECT_EQ(reopened->keyframe(i).stamp, double(i));
+    KeyframeStore store(dir, reopened->shape(), KeyframeStore::Mode::kReadOnly);
+    EXPECT_TRUE(store.verify().problems.empty());
+
+    // The index (snapshot, if one was written, plus the replayed keyframes) answers as one
+    // built from the same scans without a crash.
+    reopened.reset();
+    const std::string reference = tempDir();
+    fill(reference, stored);
+    EXPECT_EQ(answers(dir, nullptr), answers(reference, nullptr));
+  }
+}
+
+}  // namespace
+}  // namespace ilc
