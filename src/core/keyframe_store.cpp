@@ -119,8 +119,8 @@ std::vector<uint8_t> encodeFeatures(const Features& features) {
     out.put<float>(k.point.z);
     out.put<uint8_t>(k.has_point ? 1 : 0);
   }
-  const cv::Mat d = features.descriptors.isContinuous() ? features.descriptors
-                                                        : features.descriptors.clone();
+  const cv::Mat d =
+      features.descriptors.isContinuous() ? features.descriptors : features.descriptors.clone();
   out.put<int32_t>(d.rows);
   if (d.rows > 0) {
     if (d.rows != static_cast<int>(features.keypoints.size())) {
@@ -162,7 +162,8 @@ Features decodeFeatures(const std::vector<uint8_t>& bytes, const std::string& wh
     k.has_point = in.get<uint8_t>() != 0;
   }
   const auto rows = in.get<int32_t>();
-  if (rows != 0 && rows != static_cast<int32_t>(n)) in.fail("descriptor rows do not match keypoints");
+  if (rows != 0 && rows != static_cast<int32_t>(n))
+    in.fail("descriptor rows do not match keypoints");
   if (rows > 0) {
     f.descriptors.create(rows, f.format.size, f.format.cvType());
     in.getBytes(f.descriptors.data, static_cast<std::size_t>(rows) * f.format.rowBytes());
@@ -175,12 +176,14 @@ KeyframeStore::KeyframeStore(const std::string& directory, const StoreShape& sha
     : directory_(directory), mode_(mode) {
   if (mode == Mode::kReadWrite && !isDirectory(directory) &&
       ::mkdir(directory.c_str(), 0755) != 0 && errno != EEXIST) {
-    throw StoreError("cannot create database directory '" + directory + "': " + std::strerror(errno));
+    throw StoreError("cannot create database directory '" + directory +
+                     "': " + std::strerror(errno));
   }
-  if (!isDirectory(directory)) throw StoreError("database directory '" + directory + "' does not exist");
+  if (!isDirectory(directory))
+    throw StoreError("database directory '" + directory + "' does not exist");
   const std::string path = directory + "/" + kFileName;
-  const int flags = mode == Mode::kReadOnly ? SQLITE_OPEN_READONLY
-                                            : (SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
+  const int flags =
+      mode == Mode::kReadOnly ? SQLITE_OPEN_READONLY : (SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
   if (sqlite3_open_v2(path.c_str(), &db_, flags | SQLITE_OPEN_FULLMUTEX, nullptr) != SQLITE_OK) {
     const std::string reason = db_ != nullptr ? sqlite3_errmsg(db_) : "out of memory";
     sqlite3_close(db_);
@@ -195,8 +198,9 @@ KeyframeStore::KeyframeStore(const std::string& directory, const StoreShape& sha
       exec("PRAGMA synchronous=FULL");
       exec("CREATE TABLE IF NOT EXISTS meta(key TEXT PRIMARY KEY, value TEXT NOT NULL)");
       exec("CREATE TABLE IF NOT EXISTS sessions(id INTEGER PRIMARY KEY, started REAL NOT NULL)");
-      exec("CREATE TABLE IF NOT EXISTS keyframes(id INTEGER PRIMARY KEY, session INTEGER NOT NULL,"
-           " stamp REAL NOT NULL, pose BLOB, features BLOB NOT NULL, checksum INTEGER NOT NULL)");
+      exec(
+          "CREATE TABLE IF NOT EXISTS keyframes(id INTEGER PRIMARY KEY, session INTEGER NOT NULL,"
+          " stamp REAL NOT NULL, pose BLOB, features BLOB NOT NULL, checksum INTEGER NOT NULL)");
     }
     StoreShape stored;
     {
@@ -204,7 +208,8 @@ KeyframeStore::KeyframeStore(const std::string& directory, const StoreShape& sha
       while (s.step()) stored[s.text(0)] = s.text(1);
     }
     if (stored.empty()) {
-      if (mode == Mode::kReadOnly) throw StoreError(what() + " is empty (no database was made here)");
+      if (mode == Mode::kReadOnly)
+        throw StoreError(what() + " is empty (no database was made here)");
       exec("BEGIN IMMEDIATE");
       StoreShape record = shape;
       record["schema_version"] = kSchemaVersion;
@@ -270,7 +275,8 @@ uint64_t KeyframeStore::add(Keyframe& keyframe) {
   keyframe.id = next_id_;
   keyframe.session = session_;
   const std::vector<uint8_t> features = encodeFeatures(keyframe.features);
-  const std::vector<uint8_t> pose = keyframe.pose ? encodePose(*keyframe.pose) : std::vector<uint8_t>();
+  const std::vector<uint8_t> pose =
+      keyframe.pose ? encodePose(*keyframe.pose) : std::vector<uint8_t>();
   Statement s(db_,
               "INSERT INTO keyframes(id, session, stamp, pose, features, checksum) "
               "VALUES(?, ?, ?, ?, ?, ?)");
@@ -295,6 +301,25 @@ std::size_t KeyframeStore::size() const {
 }
 
 uint64_t KeyframeStore::nextId() const { return next_id_; }
+
+std::vector<SessionSummary> KeyframeStore::sessions() const {
+  std::vector<SessionSummary> out;
+  Statement s(db_,
+              "SELECT s.id, COUNT(k.id), MIN(k.id), MIN(k.stamp), MAX(k.stamp) FROM sessions s "
+              "LEFT JOIN keyframes k ON k.session = s.id GROUP BY s.id ORDER BY s.id");
+  while (s.step()) {
+    SessionSummary summary;
+    summary.id = static_cast<uint32_t>(s.integer(0));
+    summary.keyframes = static_cast<std::size_t>(s.integer(1));
+    if (summary.keyframes > 0) {
+      summary.first_id = static_cast<uint64_t>(s.integer(2));
+      summary.first_stamp = s.real(3);
+      summary.last_stamp = s.real(4);
+    }
+    out.push_back(summary);
+  }
+  return out;
+}
 
 namespace {
 
@@ -322,13 +347,15 @@ Keyframe rowToKeyframe(const Statement& s, const std::string& what) {
 }  // namespace
 
 Keyframe KeyframeStore::get(uint64_t id) const {
-  Statement s(db_, "SELECT id, session, stamp, pose, features, checksum FROM keyframes WHERE id = ?");
+  Statement s(db_,
+              "SELECT id, session, stamp, pose, features, checksum FROM keyframes WHERE id = ?");
   s.bind(1, static_cast<int64_t>(id));
   if (!s.step()) throw StoreError(what() + " has no keyframe " + std::to_string(id));
   return rowToKeyframe(s, what());
 }
 
-void KeyframeStore::forEach(uint64_t first, const std::function<void(const Keyframe&)>& visit) const {
+void KeyframeStore::forEach(uint64_t first,
+                            const std::function<void(const Keyframe&)>& visit) const {
   Statement s(db_,
               "SELECT id, session, stamp, pose, features, checksum FROM keyframes WHERE id >= ? "
               "ORDER BY id");
@@ -351,7 +378,8 @@ StoreReport KeyframeStore::verify() const {
     report.sessions = static_cast<std::size_t>(s.integer(0));
   }
   uint64_t expected = 0;
-  Statement s(db_, "SELECT id, session, stamp, pose, features, checksum FROM keyframes ORDER BY id");
+  Statement s(db_,
+              "SELECT id, session, stamp, pose, features, checksum FROM keyframes ORDER BY id");
   while (s.step()) {
     const auto id = static_cast<uint64_t>(s.integer(0));
     if (id != expected) {

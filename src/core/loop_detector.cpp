@@ -67,6 +67,29 @@ struct Nearest {
   }
 };
 
+/// The parts of an index snapshot file.
+struct SnapshotContents {
+  std::string fingerprint;  // shapeFingerprint() of the configuration that wrote it
+  uint64_t covered = 0;     // keyframes 0..covered-1 are in the index
+  std::vector<uint8_t> index;
+};
+
+SnapshotContents readSnapshot(const std::string& path) {
+  const std::vector<uint8_t> payload = loadEnvelope(path, kSnapshotMagic, kSnapshotVersion);
+  BinaryReader in(payload, "index snapshot '" + path + "'");
+  SnapshotContents c;
+  c.fingerprint = in.getString();
+  c.covered = in.get<uint64_t>();
+  c.index = in.getVector<uint8_t>(payload.size());
+  if (in.remaining() != 0) in.fail("trailing bytes");
+  return c;
+}
+
+std::size_t fileSize(const std::string& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0 ? static_cast<std::size_t>(st.st_size) : 0;
+}
+
 template <typename Distance>
 std::vector<std::pair<int, int>> matchWith(int rows_a, int rows_b, const Distance& distance,
                                            double max_distance, const MatcherConfig& config) {
@@ -272,12 +295,10 @@ void LoopDetector::loadIndex() {
     rebuild_reason = "missing";
   } else {
     try {
-      const std::vector<uint8_t> payload = loadEnvelope(path, kSnapshotMagic, kSnapshotVersion);
-      BinaryReader in(payload, "index snapshot '" + path + "'");
-      const std::string fingerprint = in.getString();
-      covered = in.get<uint64_t>();
-      const auto bytes = in.getVector<uint8_t>(payload.size());
-      if (fingerprint != shapeFingerprint(shape())) {
+      const SnapshotContents snapshot = readSnapshot(path);
+      covered = snapshot.covered;
+      const std::vector<uint8_t>& bytes = snapshot.index;
+      if (snapshot.fingerprint != shapeFingerprint(shape())) {
         rebuild_reason = "stale (made with another configuration)";
       } else if (covered > keyframes_.size()) {
         rebuild_reason = "stale (covers " + std::to_string(covered) +
@@ -613,6 +634,95 @@ DetectionResult LoopDetector::processPanorama(Panorama panorama, double stamp,
   result.timings.total_ms = result.timings.extraction_ms + result.timings.query_ms +
                             result.timings.verification_ms + result.timings.insertion_ms;
   return result;
+}
+
+DatabaseReport inspectDatabase(const std::string& directory, bool verify,
+                               const std::string& vocabulary_path) {
+  DatabaseReport r;
+  r.directory = directory;
+  const KeyframeStore store(directory, StoreShape{}, KeyframeStore::Mode::kReadOnly);
+  r.shape = store.shape();
+  r.sessions = store.sessions();
+  r.keyframes = store.size();
+  const std::string db = directory + "/" + KeyframeStore::kFileName;
+  r.database_bytes = fileSize(db) + fileSize(db + "-wal");
+  const std::string path = directory + "/" + LoopDetector::kSnapshotFile;
+  r.snapshot_present = fileExists(path);
+  r.snapshot_bytes = fileSize(path);
+  if (verify) {
+    const StoreReport report = store.verify();
+    r.descriptors = report.descriptors;
+    r.problems = report.problems;
+    if (report.sessions != r.sessions.size()) {
+      r.problems.push_back("session count differs between the sessions table and the report");
+    }
+  }
+  if (!r.snapshot_present) {
+    r.index = "no snapshot (the index is rebuilt from the keyframes on open)";
+    return r;
+  }
+  SnapshotContents snapshot;
+  try {
+    snapshot = readSnapshot(path);
+  } catch (const std::exception& e) {
+    r.problems.push_back(std::string("index snapshot unreadable (it is rebuilt on open): ") +
+                         e.what());
+    return r;
+  }
+  r.snapshot_keyframes = snapshot.covered;
+  if (snapshot.fingerprint != shapeFingerprint(r.shape)) {
+    r.problems.push_back("index snapshot was made with another configuration (rebuilt on open)");
+    return r;
+  }
+  if (snapshot.covered > r.keyframes) {
+    r.problems.push_back("index snapshot covers " + std::to_string(snapshot.covered) +
+                         " keyframes, the database has " + std::to_string(r.keyframes) +
+                         " (rebuilt on open)");
+    return r;
+  }
+  const bool hbst = r.shape["index"] == toString(IndexType::kHbst);
+  try {
+    if (hbst) {
+      const HbstIndex index =
+          HbstIndex::deserialise(snapshot.index, "index snapshot '" + path + "'");
+      const HbstTreeStats stats = index.stats();
+      r.index = "hbst: " + std::to_string(stats.descriptors) + " descriptors, " +
+                std::to_string(stats.leaves) + " leaves, depth " + std::to_string(stats.max_depth);
+      if (verify) {
+        HbstIndex rebuilt(index.descriptorBits(), index.config());
+        store.forEach(0, [&](const Keyframe& k) {
+          if (k.id < snapshot.covered) rebuilt.add(k.id, k.features.descriptors);
+        });
+        r.index_checked = true;
+        if (rebuilt.serialise() != snapshot.index) {
+          r.problems.push_back("the HBST snapshot differs from the tree rebuilt from its " +
+                               std::to_string(snapshot.covered) + " keyframes");
+        }
+      }
+    } else if (!vocabulary_path.empty()) {
+      auto vocabulary = std::make_shared<const BowVocabulary>(BowVocabulary::load(vocabulary_path));
+      const BowDatabase index =
+          BowDatabase::fromBytes(snapshot.index, "index snapshot '" + path + "'", vocabulary);
+      r.index = "bow: " + std::to_string(index.size()) + " images, " +
+                std::to_string(index.postingCount()) + " postings";
+      if (verify) {
+        BowDatabase rebuilt(vocabulary);
+        store.forEach(0, [&](const Keyframe& k) {
+          if (k.id < snapshot.covered) rebuilt.add(k.features.descriptors);
+        });
+        r.index_checked = true;
+        if (rebuilt.toBytes() != snapshot.index) {
+          r.problems.push_back("the BoW snapshot differs from the database rebuilt from its " +
+                               std::to_string(snapshot.covered) + " keyframes");
+        }
+      }
+    } else {
+      r.index = "bow (give the vocabulary to read and check it)";
+    }
+  } catch (const std::exception& e) {
+    r.problems.push_back(std::string("index snapshot: ") + e.what());
+  }
+  return r;
 }
 
 }  // namespace ilc

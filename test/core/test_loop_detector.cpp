@@ -20,6 +20,7 @@
 #include "intensity_loop_closure/core/binary_io.h"
 #include "intensity_loop_closure/core/loop_detector.h"
 #include "intensity_loop_closure/core/panorama_builder.h"
+#include "intensity_loop_closure/core/vocabulary_training.h"
 #include "test_data.h"
 
 namespace ilc {
@@ -232,11 +233,12 @@ LoopDetectorConfig databaseConfig(const std::string& dir) {
   return c;
 }
 
-/// Fills a database with the first @p n scans of the sequence.
-void fill(const std::string& dir, std::size_t n) {
+/// Fills a database with @p n scans of the sequence from @p first on.
+void fill(const std::string& dir, std::size_t n, std::size_t first = 0) {
   LoopDetector detector(databaseConfig(dir));
-  for (std::size_t i = 0; i < n; ++i) {
-    detector.process(sequence().scans[i].view(), static_cast<double>(i), sequence().poses[i]);
+  for (std::size_t i = first; i < first + n; ++i) {
+    detector.process(sequence().scans[i].view(), static_cast<double>(i - first),
+                     sequence().poses[i]);
   }
 }
 
@@ -340,6 +342,38 @@ TEST_F(LoopDetectorTest, MissingTruncatedCorruptedOrStaleSnapshotsAreRebuilt) {
   EXPECT_TRUE(anyContains(log, "covers 4 keyframes: replayed the 5 stored after it"));
 }
 
+TEST_F(LoopDetectorTest, InspectionCountsAndVerifiesTheIndexAgainstTheKeyframes) {
+  const std::string dir = tempDir();
+  fill(dir, 9);
+  fill(dir, 2, 9);  // a second session
+  DatabaseReport r = inspectDatabase(dir, true);
+  EXPECT_EQ(r.keyframes, 11U);
+  ASSERT_EQ(r.sessions.size(), 2U);
+  EXPECT_EQ(r.sessions[0].keyframes, 9U);
+  EXPECT_EQ(r.sessions[1].keyframes, 2U);
+  EXPECT_EQ(r.sessions[1].first_id, 9U);
+  EXPECT_EQ(r.shape.at("extractor"), "orb");
+  EXPECT_EQ(r.snapshot_keyframes, 11U);
+  EXPECT_TRUE(r.index_checked);
+  EXPECT_GT(r.descriptors, 11U * 100U);
+  EXPECT_NE(r.index.find("hbst: " + std::to_string(r.descriptors) + " descriptors"),
+            std::string::npos)
+      << r.index;
+  EXPECT_TRUE(r.problems.empty()) << r.problems[0];
+
+  // A well-formed snapshot of other keyframes: consistent on its own, wrong for this database.
+  const std::string other = tempDir();
+  fill(other, 11, 1);
+  writeFileAtomic(dir + "/" + LoopDetector::kSnapshotFile,
+                  readFile(other + "/" + LoopDetector::kSnapshotFile));
+  r = inspectDatabase(dir, true);
+  ASSERT_EQ(r.problems.size(), 1U);
+  EXPECT_NE(r.problems[0].find("differs from the tree rebuilt from its 11 keyframes"),
+            std::string::npos)
+      << r.problems[0];
+  EXPECT_THROW(inspectDatabase(tempDir(), false), StoreError);
+}
+
 TEST_F(LoopDetectorTest, AnIncompatibleConfigurationIsAClearError) {
   const std::string dir = tempDir();
   fill(dir, 2);
@@ -374,6 +408,70 @@ TEST_F(LoopDetectorTest, ACorruptedDatabaseFileIsAClearError) {
   } catch (const StoreError& e) {
     EXPECT_NE(std::string(e.what()).find(dir), std::string::npos) << e.what();
   }
+}
+
+TEST_F(LoopDetectorTest, BagOfWordsIndexRetrievesVerifiesAndPersists) {
+  // A small vocabulary (k 8, L 3) from the descriptors of the sequence's scans.
+  LoopDetectorConfig config = kittiConfig();
+  const std::unique_ptr<FeatureExtractor> extractor = createFeatureExtractor(config.features);
+  const PanoramaBuilder builder(config.projection);
+  std::vector<cv::Mat> training;
+  for (const PointBuffer& scan : sequence().scans) {
+    training.push_back(extractor->extract(builder.build(scan.view())).descriptors);
+  }
+  VocabularyTrainingConfig vc;
+  vc.branching = 8;
+  vc.levels = 3;
+  const std::string dir = tempDir();
+  config.vocabulary_path = dir + "/vocabulary.bin";
+  trainVocabulary(training, vc).save(config.vocabulary_path);
+  config.index = IndexType::kBow;
+  config.database_dir = dir + "/db";
+  config.exclusion_window = 2;
+  std::vector<std::vector<std::pair<uint64_t, double>>> first;
+  {
+    LoopDetector detector(config);
+    EXPECT_EQ(detector.shape().at("index"), "bow");
+    EXPECT_NE(detector.shape().at("vocabulary").find("crc32"), std::string::npos);
+    for (std::size_t i = 0; i < 6; ++i) detector.process(sequence().scans[i].view(), double(i));
+    // Scan 6 is frame 0 seen from 1.6 m and 20 degrees away: scan 0 or 3 (frame 0 again).
+    const DetectionResult r = detector.process(sequence().scans[6].view(), 6.0);
+    ASSERT_FALSE(r.loop_closures.empty());
+    EXPECT_EQ(r.loop_closures[0].match_id % 3, 0U);
+    EXPECT_GT(r.candidates[0].score, 0.0);
+  }
+  // Reopened from the BoW snapshot: the same answers as a rebuild.
+  LoopDetectorConfig ro = config;
+  ro.read_only = true;
+  std::vector<std::string> log;
+  std::vector<std::vector<uint64_t>> with_snapshot;
+  {
+    LoopDetector reader(ro, [&](const std::string& l) { log.push_back(l); });
+    EXPECT_EQ(reader.size(), 7U);
+    for (const PointBuffer& scan : sequence().scans) {
+      std::vector<uint64_t> ids;
+      for (const LoopCandidate& c : reader.process(scan.view(), 0.0).candidates) {
+        ids.push_back(c.match_id);
+      }
+      with_snapshot.push_back(ids);
+    }
+  }
+  EXPECT_TRUE(log.empty());
+  std::remove((config.database_dir + "/" + LoopDetector::kSnapshotFile).c_str());
+  LoopDetector rebuilt(ro, [&](const std::string& l) { log.push_back(l); });
+  EXPECT_TRUE(anyContains(log, "missing: rebuilding the index from 7 keyframes"));
+  for (std::size_t q = 0; q < sequence().scans.size(); ++q) {
+    std::vector<uint64_t> ids;
+    for (const LoopCandidate& c : rebuilt.process(sequence().scans[q].view(), 0.0).candidates) {
+      ids.push_back(c.match_id);
+    }
+    EXPECT_EQ(ids, with_snapshot[q]) << "query " << q;
+  }
+  // Another vocabulary is another database.
+  VocabularyTrainingConfig other = vc;
+  other.seed = 7;
+  trainVocabulary(training, other).save(config.vocabulary_path);
+  EXPECT_THROW(LoopDetector{config}, ShapeMismatch);
 }
 
 TEST(LoopDetectorConfig, ValidateNamesParameterValueAndAllowedValues) {

@@ -40,11 +40,11 @@ using StoreShape = std::map<std::string, std::string>;
 
 /// @brief One stored scan.
 struct Keyframe {
-  uint64_t id = 0;        ///< unique across sessions, 0-based, assigned by the store
-  uint32_t session = 0;   ///< run of the detector that recorded it
-  double stamp = 0.0;     ///< seconds (acquisition time of the scan)
+  uint64_t id = 0;       ///< unique across sessions, 0-based, assigned by the store
+  uint32_t session = 0;  ///< run of the detector that recorded it
+  double stamp = 0.0;    ///< seconds (acquisition time of the scan)
   std::optional<Eigen::Isometry3d> pose;  ///< sensor pose in the odometry/world frame, if known
-  Features features;      ///< keypoints (with 3D points) and descriptors
+  Features features;                      ///< keypoints (with 3D points) and descriptors
 };
 
 /// @brief Result of an integrity check.
@@ -53,6 +53,15 @@ struct StoreReport {
   std::size_t sessions = 0;
   std::size_t descriptors = 0;
   std::vector<std::string> problems;  ///< empty when everything checks out
+};
+
+/// @brief One session (run) of a database.
+struct SessionSummary {
+  uint32_t id = 0;
+  std::size_t keyframes = 0;
+  uint64_t first_id = 0;     ///< of its first keyframe (when it has any)
+  double first_stamp = 0.0;  ///< seconds
+  double last_stamp = 0.0;
 };
 
 /// @brief SQLite keyframe storage in a directory (file keyframes.sqlite).
@@ -65,7 +74,8 @@ class KeyframeStore {
   /// A new store records @p shape; an existing one must have been made with the same shape,
   /// else ShapeMismatch names the first differing key with both values. Throws StoreError for
   /// a file that is not a database or is corrupted.
-  KeyframeStore(const std::string& directory, const StoreShape& shape, Mode mode = Mode::kReadWrite);
+  KeyframeStore(const std::string& directory, const StoreShape& shape,
+                Mode mode = Mode::kReadWrite);
   ~KeyframeStore();
   KeyframeStore(const KeyframeStore&) = delete;
   KeyframeStore& operator=(const KeyframeStore&) = delete;
@@ -78,6 +88,8 @@ class KeyframeStore {
   uint64_t add(Keyframe& keyframe);
 
   std::size_t size() const;
+  /// @brief Every session with its keyframe count and stamps, in id order.
+  std::vector<SessionSummary> sessions() const;
   /// @brief Id the next keyframe will get (= number of keyframes stored).
   uint64_t nextId() const;
   uint32_t currentSession() const { return session_; }

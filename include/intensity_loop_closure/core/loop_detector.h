@@ -253,4 +253,27 @@ StoredKeyframe toStoredKeyframe(uint64_t id, uint32_t session, double stamp,
                                 const std::optional<Eigen::Isometry3d>& pose,
                                 const Features& features);
 
+/// @brief What a database directory holds and, when verified, what is wrong with it.
+struct DatabaseReport {
+  std::string directory;
+  StoreShape shape;  ///< what the database was made with
+  std::vector<SessionSummary> sessions;
+  std::size_t keyframes = 0;
+  std::size_t descriptors = 0;     ///< counted when verifying
+  std::size_t database_bytes = 0;  ///< keyframes.sqlite and its write-ahead log
+  bool snapshot_present = false;
+  std::size_t snapshot_bytes = 0;
+  uint64_t snapshot_keyframes = 0;    ///< keyframes the snapshot covers
+  std::string index;                  ///< one line on the snapshot's index
+  bool index_checked = false;         ///< the snapshot was compared with a rebuild
+  std::vector<std::string> problems;  ///< empty when everything checked is consistent
+};
+
+/// @brief Reads the database in @p directory (read-only). With @p verify: SQLite's integrity
+/// check, every keyframe's checksum, id continuity, and the index snapshot compared byte for
+/// byte with the index rebuilt from the keyframes it covers (BoW needs @p vocabulary_path).
+/// Throws StoreError when the directory holds no readable database.
+DatabaseReport inspectDatabase(const std::string& directory, bool verify,
+                               const std::string& vocabulary_path = "");
+
 }  // namespace ilc
