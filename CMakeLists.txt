@@ -104,6 +104,7 @@ set(ILC_CORE_SOURCES
   # loop detector (issue 6)
   src/core/geometric_verifier.cpp
   src/core/keyframe_store.cpp
+  src/core/loop_detector.cpp
   # evaluation (issue 9)
   src/core/ground_truth.cpp
   src/core/evaluation.cpp
@@ -182,6 +183,7 @@ set(ILC_CORE_TESTS
   # loop detector (issue 6)
   geometric_verifier
   keyframe_store
+  loop_detector
   # evaluation (issue 9)
   ground_truth
   evaluation
