@@ -51,17 +51,24 @@ std::vector<std::string> pointCloudTopics(const std::string& path) {
   return cloudTopics(bag);
 }
 
-std::vector<BagCloud> readBagClouds(const std::string& path, const std::string& topic,
-                                    std::size_t max_count, const DecodeOptions& options,
-                                    std::size_t first) {
+std::size_t countBagClouds(const std::string& path, const std::string& topic) {
   rosbag::Bag bag;
   openBag(bag, path);
   const std::string chosen = chooseTopic(bag, path, topic);
-  std::vector<BagCloud> clouds;
+  return rosbag::View(bag, rosbag::TopicQuery(chosen)).size();
+}
+
+void forEachBagCloud(const std::string& path, const std::string& topic,
+                     const DecodeOptions& options, std::size_t first, std::size_t max_count,
+                     const std::function<void(BagCloud&)>& visit) {
+  rosbag::Bag bag;
+  openBag(bag, path);
+  const std::string chosen = chooseTopic(bag, path, topic);
   rosbag::View view(bag, rosbag::TopicQuery(chosen));
   std::size_t index = 0;
+  std::size_t visited = 0;
   for (const rosbag::MessageInstance& m : view) {
-    if (clouds.size() >= max_count) break;
+    if (visited >= max_count) break;
     if (index < first) {
       ++index;
       continue;
@@ -74,8 +81,17 @@ std::vector<BagCloud> readBagClouds(const std::string& path, const std::string& 
     cloud.frame_id = msg->header.frame_id;
     cloud.topic = chosen;
     cloud.index = index++;
-    clouds.push_back(std::move(cloud));
+    ++visited;
+    visit(cloud);
   }
+}
+
+std::vector<BagCloud> readBagClouds(const std::string& path, const std::string& topic,
+                                    std::size_t max_count, const DecodeOptions& options,
+                                    std::size_t first) {
+  std::vector<BagCloud> clouds;
+  forEachBagCloud(path, topic, options, first, max_count,
+                  [&](BagCloud& cloud) { clouds.push_back(std::move(cloud)); });
   return clouds;
 }
 

@@ -45,12 +45,15 @@ std::string guessSensor(const PointBuffer& points) {
   return "hdl64e";
 }
 
-LoadedScan loadScan(const InputSpec& spec) {
+namespace {
+
+/// loadScan() with the preset already loaded (nullptr: guessed from the cloud).
+LoadedScan loadScanWith(const InputSpec& spec, const SensorPreset* preset) {
   LoadedScan scan;
-  // The preset decides which fields to read, so an explicit one is loaded first.
+  // The preset decides which fields to read, so an explicit one comes first.
   DecodeOptions options;
-  if (!spec.sensor.empty()) {
-    scan.preset = loadSensorPreset(spec.sensor);
+  if (preset) {
+    scan.preset = *preset;
     options = scan.preset.cloud;
   }
   if (spec.path == kSyntheticInput) {
@@ -72,10 +75,16 @@ LoadedScan loadScan(const InputSpec& spec) {
   } else {
     throw std::runtime_error("input '" + spec.path + "' is not a .bag, .bin (KITTI) or .pcd file");
   }
-  if (spec.sensor.empty()) {
-    scan.preset = loadSensorPreset(guessSensor(scan.points));
-  }
+  if (!preset) scan.preset = loadSensorPreset(guessSensor(scan.points));
   return scan;
+}
+
+}  // namespace
+
+LoadedScan loadScan(const InputSpec& spec) {
+  if (spec.sensor.empty()) return loadScanWith(spec, nullptr);
+  const SensorPreset preset = loadSensorPreset(spec.sensor);
+  return loadScanWith(spec, &preset);
 }
 
 void addInputOptions(CLI::App* command, InputSpec& spec) {
@@ -91,60 +100,83 @@ void addInputOptions(CLI::App* command, InputSpec& spec) {
                       "default: guessed from the cloud");
 }
 
+namespace {
+
+bool isDirectory(const std::string& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
+}
+
+/// The .bin scans of a KITTI sequence folder (the folder itself or its velodyne/), sorted.
+std::vector<std::string> kittiScanFiles(const std::string& path) {
+  std::string dir = path;
+  if (isDirectory(dir + "/velodyne")) dir += "/velodyne";
+  std::vector<std::string> files;
+  if (DIR* d = ::opendir(dir.c_str())) {
+    while (const dirent* e = ::readdir(d)) {
+      const std::string name = e->d_name;
+      if (endsWith(name, ".bin")) files.push_back(dir + "/" + name);
+    }
+    ::closedir(d);
+  }
+  if (files.empty()) throw std::runtime_error("folder '" + path + "' holds no KITTI .bin scans");
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+}  // namespace
+
 void forEachScan(const std::string& path, const std::string& topic, const std::string& sensor,
                  std::size_t max_scans,
                  const std::function<void(LoadedScan&, std::size_t)>& visit) {
+  if (sensor.empty()) {
+    forEachScan(path, topic, nullptr, 0, max_scans, visit);
+  } else {
+    const SensorPreset preset = loadSensorPreset(sensor);
+    forEachScan(path, topic, &preset, 0, max_scans, visit);
+  }
+}
+
+void forEachScan(const std::string& path, const std::string& topic, const SensorPreset* preset,
+                 std::size_t first, std::size_t max_scans,
+                 const std::function<void(LoadedScan&, std::size_t)>& visit) {
   const std::size_t limit = max_scans == 0 ? std::numeric_limits<std::size_t>::max() : max_scans;
-  InputSpec spec;
-  spec.topic = topic;
-  spec.sensor = sensor;
   if (endsWith(path, ".bag")) {
-    DecodeOptions options;
-    SensorPreset preset;
-    if (!sensor.empty()) {
-      preset = loadSensorPreset(sensor);
-      options = preset.cloud;
-    }
+    const DecodeOptions options = preset ? preset->cloud : DecodeOptions{};
     std::size_t n = 0;
-    // One message at a time: a long bag never has to fit in memory.
-    for (std::size_t i = 0; n < limit; ++i) {
-      std::vector<BagCloud> clouds = readBagClouds(path, topic, 1, options, i);
-      if (clouds.empty()) break;
+    // One pass, one message at a time: a long bag never has to fit in memory.
+    forEachBagCloud(path, topic, options, first, limit, [&](BagCloud& cloud) {
       LoadedScan scan;
-      scan.points = std::move(clouds.front().points);
-      scan.preset = sensor.empty() ? loadSensorPreset(guessSensor(scan.points)) : preset;
-      scan.stamp = clouds.front().stamp;
-      scan.frame_id = clouds.front().frame_id;
-      scan.source = baseName(path) + ":" + clouds.front().topic + "#" + std::to_string(i);
-      visit(scan, n++);
-    }
+      scan.points = std::move(cloud.points);
+      scan.preset = preset ? *preset : loadSensorPreset(guessSensor(scan.points));
+      scan.stamp = cloud.stamp;
+      scan.frame_id = cloud.frame_id;
+      scan.source = baseName(path) + ":" + cloud.topic + "#" + std::to_string(cloud.index);
+      visit(scan, first + n++);
+    });
     return;
   }
-  struct stat st {};
-  if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) {
-    std::string dir = path;
-    struct stat sub {};
-    if (::stat((dir + "/velodyne").c_str(), &sub) == 0 && S_ISDIR(sub.st_mode)) dir += "/velodyne";
-    std::vector<std::string> files;
-    if (DIR* d = ::opendir(dir.c_str())) {
-      while (const dirent* e = ::readdir(d)) {
-        const std::string name = e->d_name;
-        if (endsWith(name, ".bin")) files.push_back(dir + "/" + name);
-      }
-      ::closedir(d);
-    }
-    if (files.empty()) throw std::runtime_error("folder '" + path + "' holds no KITTI .bin scans");
-    std::sort(files.begin(), files.end());
-    for (std::size_t i = 0; i < files.size() && i < limit; ++i) {
+  InputSpec spec;
+  spec.topic = topic;
+  if (isDirectory(path)) {
+    const std::vector<std::string> files = kittiScanFiles(path);
+    for (std::size_t i = first; i < files.size() && i - first < limit; ++i) {
       spec.path = files[i];
-      LoadedScan scan = loadScan(spec);
+      LoadedScan scan = loadScanWith(spec, preset);
       visit(scan, i);
     }
     return;
   }
+  if (first > 0) return;
   spec.path = path;
-  LoadedScan scan = loadScan(spec);
+  LoadedScan scan = loadScanWith(spec, preset);
   visit(scan, 0);
+}
+
+std::size_t countScans(const std::string& path, const std::string& topic) {
+  if (endsWith(path, ".bag")) return countBagClouds(path, topic);
+  if (isDirectory(path)) return kittiScanFiles(path).size();
+  return 1;
 }
 
 namespace {

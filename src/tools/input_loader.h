@@ -53,6 +53,16 @@ void addInputOptions(CLI::App* command, InputSpec& spec);
 void forEachScan(const std::string& path, const std::string& topic, const std::string& sensor,
                  std::size_t max_scans, const std::function<void(LoadedScan&, std::size_t)>& visit);
 
+/// @brief Same with a loaded @p preset (nullptr: guessed from each cloud), starting at scan
+/// @p first (0-based; the position given to @p visit counts from the input's first scan).
+void forEachScan(const std::string& path, const std::string& topic, const SensorPreset* preset,
+                 std::size_t first, std::size_t max_scans,
+                 const std::function<void(LoadedScan&, std::size_t)>& visit);
+
+/// @brief How many scans forEachScan() would visit without a limit (bags: from the bag's index,
+/// reading no message).
+std::size_t countScans(const std::string& path, const std::string& topic);
+
 /// @brief Prints "label: done/total (x %), elapsed, about N s left" on one rewritten stderr line,
 /// at most a few times per second, and a newline when finished.
 class Progress {

@@ -4,6 +4,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <string>
 #include <vector>
@@ -32,6 +33,17 @@ std::vector<std::string> pointCloudTopics(const std::string& bag);
 std::vector<BagCloud> readBagClouds(const std::string& bag, const std::string& topic = "",
                                     std::size_t max_count = std::numeric_limits<std::size_t>::max(),
                                     const DecodeOptions& options = {}, std::size_t first = 0);
+
+/// @brief Number of PointCloud2 messages on @p topic (empty: as readBagClouds chooses), from the
+/// bag's index (no message is read). Throws std::runtime_error like readBagClouds.
+std::size_t countBagClouds(const std::string& bag, const std::string& topic = "");
+
+/// @brief Reads the clouds of @p topic one at a time in one pass over the bag, skipping the first
+/// @p first, and gives each to @p visit (which may move from it); stops after @p max_count. Throws
+/// like readBagClouds, and what @p visit throws.
+void forEachBagCloud(const std::string& bag, const std::string& topic, const DecodeOptions& options,
+                     std::size_t first, std::size_t max_count,
+                     const std::function<void(BagCloud&)>& visit);
 
 /// @brief The cloud at position @p index of @p topic; throws std::out_of_range when the bag has
 /// fewer clouds.
