@@ -108,6 +108,7 @@ set(ILC_CORE_SOURCES
   # evaluation (issue 9)
   src/core/ground_truth.cpp
   src/core/evaluation.cpp
+  src/core/detector_evaluation.cpp
 )
 add_library(ilc_core ${ILC_CORE_SOURCES})
 target_include_directories(ilc_core PUBLIC
@@ -187,6 +188,7 @@ set(ILC_CORE_TESTS
   # evaluation (issue 9)
   ground_truth
   evaluation
+  detector_evaluation
 )
 if(ILC_CORE_ONLY)
   find_package(GTest QUIET)
