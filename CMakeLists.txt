@@ -265,6 +265,7 @@ add_executable(ilc
   src/tools/command_features.cpp
   src/tools/command_train_vocabulary.cpp
   src/tools/command_simulate.cpp
+  src/tools/command_evaluate.cpp
 )
 target_include_directories(ilc PRIVATE src/tools)
 target_link_libraries(ilc ilc_ros nlohmann_json::nlohmann_json)
@@ -309,6 +310,13 @@ if(CATKIN_ENABLE_TESTING)
   target_compile_definitions(test_simulate_cli PRIVATE ILC_BINARY="$<TARGET_FILE:ilc>")
   add_dependencies(test_simulate_cli ilc)
   ilc_target_warnings(test_simulate_cli)
+  # evaluation (issue 9): `ilc evaluate` on a simulated drive and on the KITTI scans.
+  catkin_add_gtest(test_evaluate_cli test/ros/test_evaluate_cli.cpp)
+  target_link_libraries(test_evaluate_cli ilc_test_support nlohmann_json::nlohmann_json
+    ${GTEST_MAIN_LIBRARIES})
+  target_compile_definitions(test_evaluate_cli PRIVATE ILC_BINARY="$<TARGET_FILE:ilc>")
+  add_dependencies(test_evaluate_cli ilc)
+  ilc_target_warnings(test_evaluate_cli)
 endif()
 
 if(ILC_BUILD_FUZZERS)

@@ -19,5 +19,8 @@ void addTrainVocabularyCommand(CLI::App& app);
 /// @brief `ilc simulate --sensor S --route NAME|--route-file F --seed N --out DIR`.
 void addSimulateCommand(CLI::App& app);
 
+/// @brief `ilc evaluate INPUT [--ground-truth FILE] [--config F | --sweep paper] --out DIR`.
+void addEvaluateCommand(CLI::App& app);
+
 }  // namespace tools
 }  // namespace ilc

@@ -12,6 +12,7 @@ int main(int argc, char** argv) {
   ilc::tools::addFeaturesCommand(app);
   ilc::tools::addTrainVocabularyCommand(app);
   ilc::tools::addSimulateCommand(app);
+  ilc::tools::addEvaluateCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,598 @@
+// `ilc evaluate`: the paper's offline evaluation (Sec. V) of one detector configuration or of the
+// paper's five, on a bag with a ground-truth file or on a KITTI odometry sequence. Scans are read
+// once, in order, projected once and given to every configuration; vocabularies are read from a
+// folder or trained on scans kept out of the evaluation. Writes summary.json, queries.csv,
+// pr_curves.csv and trajectory.csv (scripts/plot_evaluation.py draws them).
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <set>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "commands.h"
+#include "input_loader.h"
+#include "intensity_loop_closure/core/detector_evaluation.h"
+#include "intensity_loop_closure/core/evaluation.h"
+#include "intensity_loop_closure/core/ground_truth.h"
+#include "intensity_loop_closure/core/panorama_builder.h"
+#include "intensity_loop_closure/core/sim_output.h"
+#include "intensity_loop_closure/io/config_yaml.h"
+
+namespace ilc {
+namespace tools {
+namespace {
+
+struct EvaluateOptions {
+  std::string input;
+  std::string topic;
+  std::string sensor;
+  std::string ground_truth;
+  std::string gt_format;  ///< "" = tum for bags, kitti for KITTI folders
+  std::string times;
+  double stamp_tolerance = 0.05;
+  std::string config;
+  std::string sweep;
+  std::string vocabulary_dir;
+  double train_split = 0.0;
+  std::string train_input;
+  std::size_t train_max = 3000;
+  int voc_k = 10;
+  int voc_levels = 5;
+  std::size_t voc_max_descriptors = 0;
+  double gt_distance = 5.0;
+  int exclusion_window = -1;  ///< -1 = the configuration's
+  std::size_t max_scans = 0;
+  std::string database;
+  std::string model;
+  std::string out;
+  bool json = false;
+  bool quiet = false;
+};
+
+bool isDirectory(const std::string& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
+}
+
+bool isFile(const std::string& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode);
+}
+
+double secondsSince(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+/// A KITTI odometry sequence folder: its scans, times, calibration and poses.
+struct KittiSequence {
+  std::string dir;    ///< the folder holding velodyne/
+  std::string times;  ///< times.txt
+  std::string calib;  ///< calib.txt ("" = none: the poses are of the LiDAR)
+  std::string poses;  ///< poses: DIR/poses.txt or ROOT/poses/NN.txt
+};
+
+KittiSequence findKittiSequence(const std::string& input, const std::string& ground_truth) {
+  KittiSequence k;
+  k.dir = input;
+  while (k.dir.size() > 1 && k.dir.back() == '/') k.dir.pop_back();
+  if (std::filesystem::path(k.dir).filename() == "velodyne")
+    k.dir = std::filesystem::path(k.dir).parent_path().string();
+  k.times = k.dir + "/times.txt";
+  if (!isFile(k.times)) throw std::runtime_error("KITTI sequence '" + k.dir + "' has no times.txt");
+  if (isFile(k.dir + "/calib.txt")) k.calib = k.dir + "/calib.txt";
+  if (!ground_truth.empty()) {
+    k.poses = ground_truth;
+  } else {
+    // KITTI's layout: ROOT/sequences/NN and ROOT/poses/NN.txt; the simulator also writes
+    // sequences/NN/poses.txt.
+    const std::filesystem::path seq(k.dir);
+    const std::string nn = seq.filename().string();
+    const std::string root_poses =
+        seq.parent_path().parent_path().string() + "/poses/" + nn + ".txt";
+    if (isFile(k.dir + "/poses.txt")) {
+      k.poses = k.dir + "/poses.txt";
+    } else if (isFile(root_poses)) {
+      k.poses = root_poses;
+    } else {
+      throw std::runtime_error("KITTI sequence '" + k.dir + "': no poses.txt and no " + root_poses +
+                               "; give --ground-truth");
+    }
+  }
+  return k;
+}
+
+/// The number of a KITTI scan file "NNNNNN.bin"; @p fallback when the name is not a number.
+std::size_t kittiScanNumber(const std::string& file, std::size_t fallback) {
+  const std::string stem = std::filesystem::path(file).stem().string();
+  if (stem.empty() || stem.find_first_not_of("0123456789") != std::string::npos) return fallback;
+  return static_cast<std::size_t>(std::stoull(stem));
+}
+
+/// One evaluated row: a configuration under one protocol.
+struct Row {
+  std::size_t entry = 0;
+  Protocol protocol = Protocol::kRetrieval;
+  bool verification = false;  ///< the row's verification setting (what the paper calls it)
+  std::string label;          ///< "FAST-ORB-HBST verified"
+};
+
+struct RowResult {
+  std::vector<QueryRecord> records;
+  std::map<double, PrCurve> curves;  ///< per gt distance
+  std::map<double, PrSummary> summaries;
+};
+
+nlohmann::json summaryJson(const PrSummary& s, const PrCurve& c) {
+  nlohmann::json j;
+  j["max_f1"] = s.max_f1;
+  j["precision_at_max_f1"] = s.precision_at_max_f1;
+  j["recall_at_max_f1"] = s.recall_at_max_f1;
+  j["threshold_at_max_f1"] = s.threshold_at_max_f1;
+  j["recall_at_100_precision"] = s.recall_at_100_precision;
+  j["auc"] = s.auc;
+  j["queries"] = s.queries;
+  j["queries_with_loop"] = s.queries_with_loop;
+  // Every candidate accepted: the detector's own operating point (verification on: everything
+  // the verifier accepted).
+  if (!c.points.empty()) {
+    const PrPoint& p = c.points.back();
+    j["all_accepted"] = {{"tp", p.tp},         {"fp", p.fp},
+                         {"fn", p.fn},         {"precision", p.precision},
+                         {"recall", p.recall}, {"f1", p.f1}};
+  }
+  return j;
+}
+
+nlohmann::json timingJson(const std::vector<double>& ms) {
+  const TimingSummary t = summariseTimings(ms);
+  return {{"median_ms", t.median}, {"p95_ms", t.p95}, {"mean_ms", t.mean}, {"max_ms", t.max}};
+}
+
+std::string fixed(double v, int digits) {
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(digits) << v;
+  return s.str();
+}
+
+void runEvaluate(const EvaluateOptions& o) {
+  const auto t_start = std::chrono::steady_clock::now();
+  if (!(o.train_split >= 0.0 && o.train_split < 1.0))
+    throw std::invalid_argument("--train-split = " + std::to_string(o.train_split) +
+                                " is not allowed (a fraction, 0 <= f < 1)");
+  if (o.train_split > 0.0 && !o.train_input.empty())
+    throw std::invalid_argument("give --train-split or --train-input, not both");
+  std::filesystem::create_directories(o.out);
+
+  // Configuration.
+  DetectorSettings settings = loadDetectorSettings(o.config);
+  SensorPreset preset = o.sensor.empty() ? settings.preset : loadSensorPreset(o.sensor);
+  LoopDetectorConfig base = settings.detector;
+  if (o.exclusion_window >= 0) base.exclusion_window = o.exclusion_window;
+  std::string model = o.model;
+  if (model.empty() && !base.features.learned.model_path.empty())
+    model = base.features.learned.model_path;
+  if (model.empty()) {
+    if (const char* dir = std::getenv("ILC_MODELS_DIR")) {
+      model = std::string(dir) + "/alike_t/alike_t.onnx";
+    }
+  }
+  std::vector<EvaluationEntry> entries;
+  if (o.sweep == "paper") {
+    entries = paperSweep(base, model);
+    for (auto& e : entries) e.detector.verification = true;
+  } else {
+    EvaluationEntry e;
+    e.detector = base;
+    e.name = configurationName(base);
+    if (base.features.type == ExtractorType::kLearned &&
+        e.detector.features.learned.model_path.empty())
+      e.detector.features.learned.model_path = model;
+    entries.push_back(e);
+  }
+  for (auto& e : entries) {
+    if (e.detector.features.type == ExtractorType::kLearned &&
+        e.detector.features.learned.model_path.empty())
+      throw std::invalid_argument(
+          "the learned extractor needs a model: give --model FILE.onnx or set ILC_MODELS_DIR");
+    e.detector.database_dir = o.database.empty() ? "" : o.database + "/" + e.name;
+  }
+
+  // Input and ground truth.
+  const bool kitti = isDirectory(o.input);
+  const std::string format_name = !o.gt_format.empty() ? o.gt_format : kitti ? "kitti" : "tum";
+  const PoseFormat format = parsePoseFormat(format_name);
+  std::vector<StampedPose> trajectory;
+  std::vector<double> kitti_times;
+  if (kitti) {
+    const KittiSequence seq = findKittiSequence(o.input, o.ground_truth);
+    kitti_times = readKittiTimes(seq.times);
+    if (format == PoseFormat::kKitti) {
+      trajectory = readGroundTruth(seq.poses, format, o.times.empty() ? seq.times : o.times);
+      // KITTI's poses are of the left camera; the calibration's Tr gives the LiDAR's.
+      if (!seq.calib.empty()) {
+        const Eigen::Isometry3d tr = readKittiCalibTr(seq.calib);
+        std::vector<Eigen::Isometry3d> poses;
+        for (const auto& p : trajectory) poses.push_back(p.pose);
+        poses = kittiCameraToLidarPoses(poses, tr);
+        for (std::size_t k = 0; k < poses.size(); ++k) trajectory[k].pose = poses[k];
+      }
+    } else {
+      trajectory = readGroundTruth(seq.poses, format, o.times);
+    }
+  } else {
+    if (o.ground_truth.empty())
+      throw std::invalid_argument(
+          "a bag needs --ground-truth FILE (--gt-format tum|kitti|"
+          "newer-college)");
+    trajectory = readGroundTruth(o.ground_truth, format, o.times);
+  }
+  if (trajectory.empty()) throw std::runtime_error("the ground truth holds no pose");
+
+  const std::size_t total = countScans(o.input, o.topic);
+  const std::size_t n_train =
+      o.train_input.empty()
+          ? static_cast<std::size_t>(std::floor(o.train_split * static_cast<double>(total)))
+          : 0;
+  if (n_train >= total) throw std::invalid_argument("--train-split leaves no scan to evaluate");
+  const std::size_t n_eval =
+      o.max_scans == 0 ? total - n_train : std::min(o.max_scans, total - n_train);
+
+  // Vocabularies: given, or trained on scans that are not evaluated.
+  nlohmann::json vocabularies = nlohmann::json::object();
+  std::vector<FeatureConfig> to_train;
+  std::vector<std::string> train_keys;
+  for (auto& e : entries) {
+    if (e.detector.index != IndexType::kBow || !e.detector.vocabulary_path.empty()) continue;
+    const std::string key = vocabularyKey(e.detector.features.type);
+    const std::string given = o.vocabulary_dir.empty() ? "" : o.vocabulary_dir + "/" + key + ".voc";
+    if (!given.empty() && isFile(given)) {
+      e.detector.vocabulary_path = given;
+      vocabularies[key] = {{"file", given}, {"trained", false}};
+    } else if (std::find(train_keys.begin(), train_keys.end(), key) == train_keys.end()) {
+      train_keys.push_back(key);
+      to_train.push_back(e.detector.features);
+    }
+  }
+  std::size_t trained_on = 0;
+  if (!to_train.empty()) {
+    if (n_train == 0 && o.train_input.empty())
+      throw std::invalid_argument(
+          "the bag-of-words configurations need vocabularies (" + train_keys.front() +
+          ".voc, ...): give --vocabulary-dir DIR, or --train-split F / --train-input PATH to "
+          "train them on scans that are not evaluated");
+    VocabularyTrainingSet set(to_train);
+    Progress progress("training scans", !o.quiet);
+    const std::string train_path = o.train_input.empty() ? o.input : o.train_input;
+    const std::size_t train_total =
+        o.train_input.empty() ? n_train : std::min(o.train_max, countScans(o.train_input, o.topic));
+    const PanoramaBuilder builder(preset.projection);
+    forEachScan(train_path, o.topic, &preset, 0, train_total, [&](LoadedScan& scan, std::size_t) {
+      set.add(builder.build(scan.points.view()));
+      progress.update(static_cast<double>(set.images()) / static_cast<double>(train_total),
+                      std::to_string(set.images()) + " scans");
+    });
+    progress.finish();
+    trained_on = set.images();
+    std::filesystem::create_directories(o.out + "/vocabularies");
+    for (std::size_t k = 0; k < to_train.size(); ++k) {
+      VocabularyTrainingConfig vc;
+      vc.branching = o.voc_k;
+      vc.levels = o.voc_levels;
+      vc.max_descriptors = o.voc_max_descriptors;
+      Progress training("training " + train_keys[k] + " vocabulary", !o.quiet);
+      const auto t0 = std::chrono::steady_clock::now();
+      const BowVocabulary voc = set.train(k, vc, [&](double f) { training.update(f); });
+      training.finish();
+      const std::string file = o.out + "/vocabularies/" + train_keys[k] + ".voc";
+      voc.save(file);
+      vocabularies[train_keys[k]] = {{"file", file},
+                                     {"trained", true},
+                                     {"images", set.images()},
+                                     {"descriptors", set.descriptorCount(k)},
+                                     {"words", voc.wordCount()},
+                                     {"k", o.voc_k},
+                                     {"levels", o.voc_levels},
+                                     {"training_s", secondsSince(t0)}};
+      for (auto& e : entries) {
+        if (e.detector.index == IndexType::kBow && e.detector.vocabulary_path.empty() &&
+            vocabularyKey(e.detector.features.type) == train_keys[k])
+          e.detector.vocabulary_path = file;
+      }
+    }
+  }
+
+  // The evaluation: every configuration sees every scan, in order.
+  std::vector<std::string> log_lines;
+  DetectorEvaluation evaluation(preset.projection, entries,
+                                [&](const std::string& line) { log_lines.push_back(line); });
+  Progress progress("evaluating " + std::to_string(entries.size()) + " configuration" +
+                        (entries.size() == 1 ? "" : "s"),
+                    !o.quiet);
+  std::vector<double> stamps;
+  forEachScan(o.input, o.topic, &preset, n_train, n_eval, [&](LoadedScan& scan, std::size_t i) {
+    double stamp = scan.stamp;
+    if (kitti) {
+      // KITTI scans are numbered by their file name (a folder may hold a subset).
+      const std::size_t n = kittiScanNumber(scan.source, i);
+      if (n >= kitti_times.size())
+        throw std::runtime_error("times.txt has " + std::to_string(kitti_times.size()) +
+                                 " lines, too few for scan " + scan.source);
+      stamp = kitti_times[n];
+    }
+    evaluation.process(scan.points.view(), stamp);
+    progress.update(static_cast<double>(evaluation.scans()) / static_cast<double>(n_eval),
+                    std::to_string(evaluation.scans()) + "/" + std::to_string(n_eval) + " scans");
+  });
+  progress.finish();
+
+  // Ground truth of the evaluated scans.
+  const PoseAssociation association =
+      associatePoses(evaluation.stamps(), trajectory, o.stamp_tolerance);
+  ScanPositions positions;
+  for (const auto& p : association.poses)
+    positions.push_back(p ? std::optional<Eigen::Vector3d>(p->translation()) : std::nullopt);
+
+  std::set<double> distances = {3.0, 5.0, 10.0, o.gt_distance};
+  std::vector<Row> rows;
+  for (std::size_t k = 0; k < entries.size(); ++k) {
+    const bool verification = entries[k].detector.verification;
+    rows.push_back({k, Protocol::kRetrieval, false, entries[k].name});
+    if (verification) rows.push_back({k, Protocol::kVerified, true, entries[k].name});
+  }
+  std::vector<RowResult> results(rows.size());
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    const EvaluationEntry& e = evaluation.entry(rows[r].entry);
+    results[r].records =
+        toRecords(evaluation.outcomes(rows[r].entry), rows[r].protocol, e.detector.verification);
+    for (const double d : distances) {
+      LoopTruthConfig truth;
+      truth.distance = d;
+      truth.exclusion_window = e.detector.exclusion_window;
+      results[r].curves[d] = computePrCurve(results[r].records, positions, truth);
+      results[r].summaries[d] = summarisePrCurve(results[r].curves[d]);
+    }
+  }
+
+  // summary.json
+  nlohmann::json j;
+  j["input"] = o.input;
+  j["scans_total"] = total;
+  j["scans_train"] = o.train_input.empty() ? n_train : 0;
+  j["train_input"] = o.train_input;
+  j["training_scans_used"] = trained_on;
+  j["scans_evaluated"] = evaluation.scans();
+  j["ground_truth"] = {{"format", toString(format)},
+                       {"poses", trajectory.size()},
+                       {"stamp_tolerance_s", o.stamp_tolerance},
+                       {"association",
+                        "exact within 1 us, else interpolated between the bracketing "
+                        "poses when both are within tolerance, else the nearest "
+                        "within tolerance"},
+                       {"exact", association.exact},
+                       {"interpolated", association.interpolated},
+                       {"nearest", association.nearest},
+                       {"without_pose", association.missing},
+                       {"max_offset_s", association.max_offset}};
+  j["gt_distance_m"] = o.gt_distance;
+  j["gt_distances_m"] = std::vector<double>(distances.begin(), distances.end());
+  j["sensor"] = preset.name;
+  j["vocabularies"] = vocabularies;
+  j["detector_log"] = log_lines;
+  nlohmann::json configs = nlohmann::json::array();
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    const Row& row = rows[r];
+    const EvaluationEntry& e = evaluation.entry(row.entry);
+    const std::vector<QueryOutcome>& out = evaluation.outcomes(row.entry);
+    nlohmann::json c =
+        summaryJson(results[r].summaries[o.gt_distance], results[r].curves[o.gt_distance]);
+    c["name"] = e.name;
+    c["verification"] = row.verification;
+    c["protocol"] = toString(row.protocol);
+    c["swept"] = row.protocol == Protocol::kVerified ? "inliers" : "retrieval_score";
+    c["extractor"] = toString(e.detector.features.type);
+    c["index"] = toString(e.detector.index);
+    c["vocabulary"] = e.detector.vocabulary_path;
+    c["exclusion_window"] = e.detector.exclusion_window;
+    if (row.protocol == Protocol::kRetrieval && e.detector.verification)
+      c["note"] =
+          "retrieval-only figures from the verified run: the best retrieved candidate; "
+          "time without the verification stage";
+    nlohmann::json at = nlohmann::json::object();
+    for (const double d : distances) {
+      at[fixed(d, d == std::floor(d) ? 0 : 2)] =
+          summaryJson(results[r].summaries[d], results[r].curves[d]);
+    }
+    c["at_distance_m"] = at;
+    const std::vector<double> total_ms = totalMilliseconds(out, row.protocol);
+    const TimingSummary t = summariseTimings(total_ms);
+    c["median_ms_per_scan"] = t.median;
+    c["p95_ms_per_scan"] = t.p95;
+    c["mean_ms_per_scan"] = t.mean;
+    std::vector<double> projection, extraction, query, verification, insertion;
+    std::vector<double> keypoints;
+    for (const QueryOutcome& q : out) {
+      projection.push_back(q.timings.projection_ms);
+      extraction.push_back(q.timings.extraction_ms);
+      query.push_back(q.timings.query_ms);
+      verification.push_back(row.protocol == Protocol::kRetrieval ? 0.0
+                                                                  : q.timings.verification_ms);
+      insertion.push_back(q.timings.insertion_ms);
+      keypoints.push_back(static_cast<double>(q.keypoints));
+    }
+    c["stages"] = {
+        {"projection", timingJson(projection)}, {"extraction", timingJson(extraction)},
+        {"query", timingJson(query)},           {"verification", timingJson(verification)},
+        {"insertion", timingJson(insertion)},   {"total", timingJson(total_ms)}};
+    c["keypoints_median"] = quantile(keypoints, 0.5);
+    const DetectorStatus st = evaluation.detector(row.entry).status();
+    c["database"] = {{"keyframes", st.keyframes},
+                     {"index_entries", st.index_entries},
+                     {"dir", e.detector.database_dir}};
+    configs.push_back(c);
+  }
+  j["configurations"] = configs;
+  j["wall_time_s"] = secondsSince(t_start);
+
+  // queries.csv: one line per configuration, protocol and query.
+  {
+    std::ofstream q(o.out + "/queries.csv");
+    q << "config,verification,query,stamp,x,y,z,has_loop,nearest_m,has_candidate,match,score,"
+         "correct,retrieval_score,inliers,candidates,keypoints,total_ms\n";
+    q << std::setprecision(10);
+    LoopTruthConfig truth;
+    truth.distance = o.gt_distance;
+    for (std::size_t r = 0; r < rows.size(); ++r) {
+      const EvaluationEntry& e = evaluation.entry(rows[r].entry);
+      truth.exclusion_window = e.detector.exclusion_window;
+      const LoopTruth lt = computeLoopTruth(positions, truth);
+      const std::vector<QueryOutcome>& out = evaluation.outcomes(rows[r].entry);
+      const std::vector<double> total_ms = totalMilliseconds(out, rows[r].protocol);
+      for (std::size_t i = 0; i < out.size(); ++i) {
+        const QueryRecord& rec = results[r].records[i];
+        const auto& p = positions[i];
+        q << e.name << ',' << (rows[r].verification ? "on" : "off") << ',' << i << ',' << std::fixed
+          << std::setprecision(6) << out[i].stamp << std::defaultfloat << std::setprecision(10)
+          << ',';
+        if (p) {
+          q << p->x() << ',' << p->y() << ',' << p->z() << ',';
+        } else {
+          q << ",,,";
+        }
+        q << (lt.has_loop[i] ? 1 : 0) << ',';
+        if (std::isfinite(lt.nearest_distance[i])) q << lt.nearest_distance[i];
+        q << ',' << (rec.has_candidate ? 1 : 0) << ',';
+        if (rec.has_candidate) {
+          q << rec.match << ',' << rec.score << ','
+            << (isTrueLoop(positions, i, rec.match, truth) ? 1 : 0);
+        } else {
+          q << ",,";
+        }
+        q << ',' << out[i].retrieval_score << ',' << out[i].inliers << ',' << out[i].candidates
+          << ',' << out[i].keypoints << ',' << total_ms[i] << '\n';
+      }
+    }
+  }
+  // pr_curves.csv
+  {
+    std::ofstream p(o.out + "/pr_curves.csv");
+    p << "config,verification,gt_distance,threshold,tp,fp,fn,precision,recall,f1\n";
+    p << std::setprecision(10);
+    for (std::size_t r = 0; r < rows.size(); ++r) {
+      for (const auto& [d, curve] : results[r].curves) {
+        for (const PrPoint& pt : curve.points) {
+          p << evaluation.entry(rows[r].entry).name << ',' << (rows[r].verification ? "on" : "off")
+            << ',' << d << ',' << pt.threshold << ',' << pt.tp << ',' << pt.fp << ',' << pt.fn
+            << ',' << pt.precision << ',' << pt.recall << ',' << pt.f1 << '\n';
+        }
+      }
+    }
+  }
+  {
+    std::ofstream f(o.out + "/summary.json");
+    f << j.dump(2) << "\n";
+  }
+
+  if (o.json) {
+    std::cout << j.dump() << "\n";
+    return;
+  }
+  std::printf("%-16s %-5s %7s %7s %7s %7s %7s %6s %9s\n", "config", "verif", "maxF1", "P", "R",
+              "R@100P", "AUC", "loops", "ms/scan");
+  for (const auto& c : configs) {
+    std::printf("%-16s %-5s %7.3f %7.3f %7.3f %7.3f %7.3f %6zu %9.1f\n",
+                c["name"].get<std::string>().c_str(), c["verification"].get<bool>() ? "on" : "off",
+                c["max_f1"].get<double>(), c["precision_at_max_f1"].get<double>(),
+                c["recall_at_max_f1"].get<double>(), c["recall_at_100_precision"].get<double>(),
+                c["auc"].get<double>(), c["queries_with_loop"].get<std::size_t>(),
+                c["median_ms_per_scan"].get<double>());
+  }
+  std::printf("%zu scans evaluated (%zu without a ground-truth pose), gt distance %.1f m; %s\n",
+              evaluation.scans(), association.missing, o.gt_distance,
+              (o.out + "/summary.json").c_str());
+}
+
+}  // namespace
+
+void addEvaluateCommand(CLI::App& app) {
+  auto o = std::make_shared<EvaluateOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "evaluate",
+      "Evaluate loop detection against ground truth as the paper does (PR curve, max F1)");
+  cmd->add_option("input", o->input,
+                  "A ROS 1 bag (with --ground-truth) or a KITTI odometry sequence folder "
+                  "(velodyne/*.bin, times.txt, calib.txt, poses)")
+      ->required();
+  cmd->add_option("--topic", o->topic, "Bag topic (default: the bag's PointCloud2 topic)");
+  cmd->add_option("--sensor", o->sensor,
+                  "Sensor preset or YAML file (default: the configuration's `sensor`)");
+  cmd->add_option(
+      "--ground-truth", o->ground_truth,
+      "Ground-truth poses (bags: required; KITTI: default poses.txt or ../../poses/NN.txt)");
+  cmd->add_option("--gt-format", o->gt_format,
+                  "tum, kitti or newer-college (default: tum for "
+                  "bags, kitti for KITTI folders)")
+      ->check(CLI::IsMember({"tum", "kitti", "newer-college"}));
+  cmd->add_option("--times", o->times, "KITTI ground truth: times file (one stamp per pose)");
+  cmd->add_option("--stamp-tolerance", o->stamp_tolerance,
+                  "Seconds between a scan's stamp and the ground-truth poses used for it")
+      ->default_val(0.05)
+      ->check(CLI::Range(0.0, 10.0));
+  cmd->add_option("--config", o->config,
+                  "Detector configuration (default: the package's config/loop_closure.yaml)");
+  cmd->add_option("--sweep", o->sweep,
+                  "paper: the paper's five configurations (FAST-ORB-HBST, FAST-BRISK-HBST, "
+                  "FAST-ORB-BoW, learned-BoW, FAST-SURF-BoW), each with and without verification")
+      ->check(CLI::IsMember({"paper"}));
+  cmd->add_option("--vocabulary-dir", o->vocabulary_dir,
+                  "Folder with orb.voc, surf.voc, learned.voc (missing ones are trained)");
+  cmd->add_option("--train-split", o->train_split,
+                  "Train missing vocabularies on this first fraction of the input's scans, which "
+                  "are then not evaluated")
+      ->default_val(0.0);
+  cmd->add_option("--train-input", o->train_input,
+                  "Train missing vocabularies on this bag or KITTI folder instead");
+  cmd->add_option("--train-max", o->train_max, "At most this many --train-input scans")
+      ->default_val(3000);
+  cmd->add_option("--voc-k", o->voc_k, "Vocabulary branching factor")
+      ->default_val(10)
+      ->check(CLI::Range(2, 1024));
+  cmd->add_option("--voc-levels", o->voc_levels, "Vocabulary depth")
+      ->default_val(5)
+      ->check(CLI::Range(1, 16));
+  cmd->add_option("--voc-max-descriptors", o->voc_max_descriptors,
+                  "Cluster a random subset of this many descriptors (0 = all)")
+      ->default_val(0);
+  cmd->add_option("--gt-distance", o->gt_distance,
+                  "Metres within which two scans are a true loop (3, 5 and 10 are always reported)")
+      ->default_val(5.0)
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--exclusion-window", o->exclusion_window,
+                  "Scans of the recent past that are no loop (default: the configuration's, 120)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--max-scans", o->max_scans, "Evaluate at most this many scans (0 = all)")
+      ->default_val(0);
+  cmd->add_option("--database", o->database,
+                  "Keep each configuration's database in DIR/<name> (default: in memory)");
+  cmd->add_option("--model", o->model,
+                  "ONNX model of the learned extractor (default: the configuration's, else "
+                  "$ILC_MODELS_DIR/alike_t/alike_t.onnx)");
+  cmd->add_option("--out,-o", o->out, "Output folder")->required();
+  cmd->add_flag("--json", o->json, "Print summary.json as one line instead of the table");
+  cmd->add_flag("--quiet,-q", o->quiet, "No progress on stderr");
+  cmd->callback([o]() { runEvaluate(*o); });
+}
+
+}  // namespace tools
+}  // namespace ilc

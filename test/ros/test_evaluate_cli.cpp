@@ -1,0 +1,158 @@
+// `ilc evaluate` as a user runs it: a short simulated drive with revisits evaluated from its bag
+// and TUM ground truth (FAST-ORB-HBST, with and without verification), the real KITTI 00 scans
+// with their camera poses and calibration, and the errors a user meets first.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "test_data.h"
+
+namespace {
+
+struct Result {
+  int status = -1;
+  std::string out;
+};
+
+Result run(const std::string& args) {
+  Result r;
+  FILE* pipe = ::popen((std::string(ILC_BINARY) + " " + args + " 2>&1").c_str(), "r");
+  if (pipe == nullptr) return r;
+  std::array<char, 4096> buf{};
+  std::size_t n = 0;
+  while ((n = std::fread(buf.data(), 1, buf.size(), pipe)) > 0) r.out.append(buf.data(), n);
+  const int st = ::pclose(pipe);
+  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return r;
+}
+
+std::string tempDir(const std::string& name) {
+  const std::string d =
+      ::testing::TempDir() + "/ilc_evalcli_" + std::to_string(::getpid()) + "_" + name;
+  std::filesystem::remove_all(d);
+  return d;
+}
+
+nlohmann::json readJson(const std::string& path) {
+  std::ifstream f(path);
+  return nlohmann::json::parse(f);
+}
+
+std::size_t countLines(const std::string& path) {
+  std::ifstream f(path);
+  std::size_t n = 0;
+  std::string line;
+  while (std::getline(f, line)) ++n;
+  return n;
+}
+
+const nlohmann::json& row(const nlohmann::json& summary, const std::string& name, bool verified) {
+  for (const auto& c : summary["configurations"]) {
+    if (c["name"] == name && c["verification"] == verified) return c;
+  }
+  throw std::runtime_error("no row " + name);
+}
+
+TEST(EvaluateCli, ShortSimulatedDriveOrbHbst) {
+  // The short route: a one-block loop, then its first street again (589 scans, 120 of them
+  // within 5 m of a scan more than 120 scans earlier).
+  const std::string sim = tempDir("sim"), out = tempDir("out");
+  const Result s = run("simulate --route short --seed 1 -q --out " + sim);
+  ASSERT_EQ(s.status, 0) << s.out;
+  const Result r = run("evaluate " + sim + "/sequence.bag --ground-truth " + sim +
+                       "/ground_truth_tum.txt -q --out " + out);
+  ASSERT_EQ(r.status, 0) << r.out;
+  std::cout << r.out;  // the table: retrieval-only and verified figures
+  const nlohmann::json j = readJson(out + "/summary.json");
+  EXPECT_EQ(j["scans_evaluated"], 589);
+  EXPECT_EQ(j["ground_truth"]["exact"], 589);  // the TUM file holds every cloud's stamp
+  EXPECT_EQ(j["ground_truth"]["without_pose"], 0);
+  const nlohmann::json& verified = row(j, "FAST-ORB-HBST", true);
+  const nlohmann::json& retrieval = row(j, "FAST-ORB-HBST", false);
+  EXPECT_EQ(verified["queries_with_loop"], 120);
+  EXPECT_EQ(retrieval["queries_with_loop"], 120);
+  // Measured 0.948 (P 0.982, R 0.917) with verification, 0.912 retrieval-only; the bounds sit
+  // just below (the run is deterministic: seeded simulator and RANSAC).
+  EXPECT_GE(verified["max_f1"].get<double>(), 0.94);
+  EXPECT_GE(retrieval["max_f1"].get<double>(), 0.90);
+  EXPECT_GE(verified["recall_at_100_precision"].get<double>(), 0.89);  // measured 0.900
+  for (const auto* c : {&verified, &retrieval}) {
+    const auto& m = *c;
+    EXPECT_LE(m["max_f1"].get<double>(), 1.0);
+    EXPECT_GT(m["auc"].get<double>(), 0.85);
+    EXPECT_GT(m["median_ms_per_scan"].get<double>(), 0.0);
+    EXPECT_EQ(m["database"]["keyframes"], 589);
+    // The 3 m and 10 m figures are there, with fewer and more loops.
+    EXPECT_LT(m["at_distance_m"]["3"]["queries_with_loop"].get<int>(), 120);
+    EXPECT_GT(m["at_distance_m"]["10"]["queries_with_loop"].get<int>(), 120);
+  }
+  EXPECT_EQ(verified["swept"], "inliers");
+  EXPECT_EQ(retrieval["swept"], "retrieval_score");
+  EXPECT_GT(verified["stages"]["verification"]["median_ms"].get<double>(), 0.0);
+  EXPECT_EQ(retrieval["stages"]["verification"]["median_ms"].get<double>(), 0.0);
+  EXPECT_EQ(countLines(out + "/queries.csv"), 1 + 2 * 589U);
+  EXPECT_GT(countLines(out + "/pr_curves.csv"), 10U);
+  std::filesystem::remove_all(sim);
+  std::filesystem::remove_all(out);
+}
+
+TEST(EvaluateCli, KittiFolderUsesTheCalibrationForLidarPoses) {
+  ILC_SHARED_DATA_OR_SKIP(data);
+  // Scans 0-5 and 15 of KITTI 00; with no exclusion window each of 1-5 has a true loop with
+  // the scan before it (0.86 m), and 15 (8.6 m from 5) has none.
+  const std::string out = tempDir("kitti");
+  const Result r =
+      run("evaluate " + data +
+          "/kitti00/sequences/00 --sensor hdl64e --exclusion-window 0 -q --out " + out);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const nlohmann::json j = readJson(out + "/summary.json");
+  EXPECT_EQ(j["scans_evaluated"], 7);
+  EXPECT_EQ(j["ground_truth"]["format"], "kitti");
+  EXPECT_EQ(j["ground_truth"]["exact"], 7);
+  const nlohmann::json& verified = row(j, "FAST-ORB-HBST", true);
+  EXPECT_EQ(verified["queries_with_loop"], 5);
+  // Measured: each of 1-5 retrieves its predecessor and verification accepts it.
+  EXPECT_EQ(verified["max_f1"].get<double>(), 1.0);
+  // Camera poses move along the camera's z; the LiDAR's (Tr^-1 P Tr) along its x.
+  std::ifstream csv(out + "/queries.csv");
+  std::string line;
+  std::getline(csv, line);
+  for (int k = 0; k < 7; ++k) std::getline(csv, line);  // scan 6 is 000015.bin
+  std::stringstream fields(line);
+  std::string f[7];
+  for (auto& v : f) std::getline(fields, v, ',');
+  EXPECT_NEAR(std::stod(f[3]), 1.555212, 1e-6);  // times.txt line 15
+  EXPECT_NEAR(std::stod(f[4]), 12.87, 0.01);     // forward
+  EXPECT_NEAR(std::stod(f[5]), 0.70, 0.01);      // left
+  EXPECT_NEAR(std::stod(f[6]), 0.33, 0.01);      // up
+  std::filesystem::remove_all(out);
+}
+
+TEST(EvaluateCli, ExplainsWhatIsMissing) {
+  const std::string sim = tempDir("tiny"), out = tempDir("err");
+  ASSERT_EQ(run("simulate --route short --scans 3 -q --out " + sim).status, 0);
+  Result r = run("evaluate " + sim + "/sequence.bag -q --out " + out);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.out.find("a bag needs --ground-truth FILE"), std::string::npos) << r.out;
+  r = run("evaluate " + sim + "/sequence.bag --ground-truth " + sim +
+          "/ground_truth_tum.txt --sweep paper --model /dev/null -q --out " + out);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.out.find("need vocabularies"), std::string::npos) << r.out;
+  r = run("evaluate " + sim + "/sequence.bag --ground-truth " + sim +
+          "/ground_truth_kitti.txt --gt-format kitti -q --out " + out);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.out.find("needs a times file"), std::string::npos) << r.out;
+  std::filesystem::remove_all(sim);
+  std::filesystem::remove_all(out);
+}
+
+}  // namespace
