@@ -1,23 +1,33 @@
 #!/usr/bin/env bash
-# The main job: installs what is missing, builds, and builds the intensity panorama of every
-# real scan in ../shared/data (or of the built-in synthetic street scan when that folder is
-# absent), writing PNGs and a JSON line per scan into the output folder.
+# The main job: installs what is missing and builds; simulates the default drive (OS1-64, route
+# "town": 1558 scans, 156 s of driving with revisits in the same and the opposite direction and
+# in the other lane) and a separate training drive in another town; runs the paper's evaluation
+# of its five configurations with and without verification (`ilc evaluate --sweep paper`, the
+# bag-of-words vocabularies trained on the training drive); prints the table and writes the
+# plots. Also builds the intensity panorama of every real scan in ../shared/data.
 # Usage: scripts/demo.sh [OUTPUT_DIR]   (default: out/demo)
+#   ILC_DEMO_RESIMULATE=1 simulates again even when OUTPUT_DIR already holds the drives.
 set -euo pipefail
 source "$(dirname "$0")/env.sh"
 out=${1:-$ILC_ROOT/out/demo}
+start=$(date +%s)
+elapsed() { echo "$(($(date +%s) - start)) s"; }
+
+echo "demo: installing what is missing and building (log: $ILC_BUILD_DIR.demo-build.log)"
 "$ILC_ROOT/scripts/build.sh" >"$ILC_BUILD_DIR.demo-build.log" 2>&1 ||
   { tail -50 "$ILC_BUILD_DIR.demo-build.log"; exit 1; }
 ilc="$ILC_BUILD_DIR/devel/lib/intensity_loop_closure/ilc"
-mkdir -p "$out"
-: >"$out/panoramas.jsonl"
+mkdir -p "$out/panoramas"
+echo "demo: built ($(elapsed))"
 
+# 1. Panoramas of the real recordings (or of the built-in synthetic scan).
+: >"$out/panoramas/panoramas.jsonl"
 run() {  # run NAME INPUT [ilc options...]
   local name=$1 input=$2
   shift 2
-  "$ilc" panorama "$input" --out "$out/$name.png" --json "$@" | tee -a "$out/panoramas.jsonl" >/dev/null
+  "$ilc" panorama "$input" --out "$out/panoramas/$name.png" --json "$@" |
+    tee -a "$out/panoramas/panoramas.jsonl" >/dev/null
 }
-
 if [[ -n "${ILC_DATA_DIR:-}" && -d "$ILC_DATA_DIR" ]]; then
   echo "demo: panoramas of the real scans in $ILC_DATA_DIR"
   run os2_128_street "$ILC_DATA_DIR/ouster/os2_128_street.bag" --sensor os2-128
@@ -35,11 +45,10 @@ if [[ -n "${ILC_DATA_DIR:-}" && -d "$ILC_DATA_DIR" ]]; then
     run "kitti00_$(basename "$f" .bin)" "$f" --sensor hdl64e --row-scale 2
   done
 else
-  echo "demo: no shared data found (set ILC_DATA_DIR); using the built-in synthetic street scan"
+  echo "demo: no shared data found (set ILC_DATA_DIR); panorama of the built-in synthetic scan"
   run synthetic_street synthetic --row-scale 2
 fi
-
-python3 - "$out/panoramas.jsonl" <<'PY'
+python3 - "$out/panoramas/panoramas.jsonl" <<'PY'
 import json, sys
 rows = [json.loads(l) for l in open(sys.argv[1]) if l.strip()]
 print(f"{'input':46s} {'sensor':8s} {'mode':10s} {'size':>9s} {'valid':>6s} {'rows filled':>11s} {'ms':>6s}")
@@ -47,4 +56,48 @@ for r in rows:
     print(f"{r['input'][:46]:46s} {r['sensor']:8s} {r['mode']:10s} {r['rows']:>4d}x{r['cols']:<4d} "
           f"{100*r['valid_fraction']:5.1f}% {r['empty_rows_filled']:>11d} {r['time_ms']:6.2f}")
 PY
-echo "demo: PNGs and panoramas.jsonl written to $out"
+echo "demo: panoramas written to $out/panoramas ($(elapsed))"
+
+# 2. The simulated drives: the evaluated one, and a training drive in another town (seed 2)
+# for the vocabularies, which must not be trained on evaluated scans (paper Sec. IV-C).
+simulate() {  # simulate DIR ilc-simulate-options...
+  local dir=$1
+  shift
+  if [[ -f "$dir/summary.json" && -f "$dir/sequence.bag" && -z "${ILC_DEMO_RESIMULATE:-}" ]]; then
+    echo "demo: reusing the drive in $dir"
+    return
+  fi
+  rm -rf "$dir"
+  "$ilc" simulate "$@" --out "$dir" -q
+}
+echo "demo: simulating the default drive (OS1-64, route town, seed 1) and a training drive"
+simulate "$out/drive" --sensor os1-64 --route town --seed 1
+simulate "$out/training_drive" --sensor os1-64 --route loop --seed 2 --scans 300
+echo "demo: drives simulated ($(elapsed))"
+
+# 3. The evaluation.
+if [[ -z "${ILC_MODELS_DIR:-}" || ! -f "$ILC_MODELS_DIR/alike_t/alike_t.onnx" ]]; then
+  echo "demo: the learned extractor's model is missing (set ILC_MODELS_DIR to ../shared/models)" >&2
+  exit 1
+fi
+echo "demo: ilc evaluate --sweep paper (5 configurations, verification off and on)"
+rm -rf "$out/evaluation"
+"$ilc" evaluate "$out/drive/sequence.bag" --ground-truth "$out/drive/ground_truth_tum.txt" \
+  --sweep paper --train-input "$out/training_drive/sequence.bag" --out "$out/evaluation" \
+  >"$out/evaluation.log"
+python3 - "$out/evaluation/summary.json" <<'PY'
+import json, sys
+j = json.load(open(sys.argv[1]))
+print(f"\n{j['scans_evaluated']} scans, {j['configurations'][0]['queries_with_loop']} with a true "
+      f"loop (within {j['gt_distance_m']:g} m of a scan more than "
+      f"{j['configurations'][0]['exclusion_window']} scans earlier)")
+print(f"{'configuration':17s} {'verification':12s} {'max F1':>7s} {'R@100P':>7s} {'ms/scan':>8s}")
+for c in j["configurations"]:
+    print(f"{c['name']:17s} {'on' if c['verification'] else 'off':12s} {c['max_f1']:7.3f} "
+          f"{c['recall_at_100_precision']:7.3f} {c['median_ms_per_scan']:8.1f}")
+PY
+python3 "$ILC_ROOT/scripts/plot_evaluation.py" "$out/evaluation" "$out/plots" >/dev/null
+echo
+echo "demo: evaluation in $out/evaluation (summary.json, queries.csv, pr_curves.csv)"
+echo "demo: plots in $out/plots (pr_curves.png, max_f1.png, timing.png, trajectory.png)"
+echo "demo: finished in $(elapsed)"
