@@ -2,6 +2,7 @@
 
 #include <dirent.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -186,28 +187,34 @@ double nowSeconds() {
 }  // namespace
 
 Progress::Progress(std::string label, bool enabled)
-    : label_(std::move(label)), enabled_(enabled), start_(nowSeconds()) {}
+    : label_(std::move(label)),
+      enabled_(enabled),
+      terminal_(::isatty(::fileno(stderr)) != 0),
+      start_(nowSeconds()) {}
 
 void Progress::update(double fraction, const std::string& detail) {
   if (!enabled_) return;
   const double now = nowSeconds();
-  if (now - last_ < 0.25 && fraction < 1.0) return;
+  // A terminal gets one line rewritten a few times a second; a log file a line every 10 s.
+  const double interval = terminal_ ? 0.25 : 10.0;
+  if (fraction < 1.0 && last_ >= 0.0 && now - last_ < interval) return;
+  if (fraction >= 1.0 && finished_) return;
+  finished_ = fraction >= 1.0;
   last_ = now;
   const double elapsed = now - start_;
-  std::fprintf(stderr, "\r%s: %5.1f %%%s%s, %.0f s elapsed", label_.c_str(), 100.0 * fraction,
-               detail.empty() ? "" : ", ", detail.c_str(), elapsed);
+  std::fprintf(stderr, "%s%s: %5.1f %%%s%s, %.0f s elapsed", terminal_ ? "\r" : "", label_.c_str(),
+               100.0 * fraction, detail.empty() ? "" : ", ", detail.c_str(), elapsed);
   if (fraction > 0.02 && fraction < 1.0) {
-    std::fprintf(stderr, ", about %.0f s left   ", elapsed * (1.0 - fraction) / fraction);
-  } else {
-    std::fprintf(stderr, "                 ");
+    std::fprintf(stderr, ", about %.0f s left", elapsed * (1.0 - fraction) / fraction);
   }
+  std::fprintf(stderr, terminal_ ? "                 " : "\n");
   std::fflush(stderr);
 }
 
 void Progress::finish() {
   if (!enabled_) return;
   update(1.0);
-  std::fprintf(stderr, "\n");
+  if (terminal_) std::fprintf(stderr, "\n");
 }
 
 }  // namespace tools

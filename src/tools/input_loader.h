@@ -63,8 +63,9 @@ void forEachScan(const std::string& path, const std::string& topic, const Sensor
 /// reading no message).
 std::size_t countScans(const std::string& path, const std::string& topic);
 
-/// @brief Prints "label: done/total (x %), elapsed, about N s left" on one rewritten stderr line,
-/// at most a few times per second, and a newline when finished.
+/// @brief Prints "label: x %, detail, elapsed, about N s left" on stderr: on a terminal one line
+/// rewritten at most four times a second, into a file or pipe one line every 10 s; and the
+/// final line when finished.
 class Progress {
  public:
   Progress(std::string label, bool enabled);
@@ -74,8 +75,10 @@ class Progress {
  private:
   std::string label_;
   bool enabled_;
+  bool terminal_;
   double start_;
   double last_ = -1.0;
+  bool finished_ = false;
 };
 
 }  // namespace tools
