@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <sstream>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -134,6 +135,42 @@ TEST(EvaluateCli, KittiFolderUsesTheCalibrationForLidarPoses) {
   EXPECT_NEAR(std::stod(f[4]), 12.87, 0.01);     // forward
   EXPECT_NEAR(std::stod(f[5]), 0.70, 0.01);      // left
   EXPECT_NEAR(std::stod(f[6]), 0.33, 0.01);      // up
+  std::filesystem::remove_all(out);
+}
+
+TEST(EvaluateCli, TrainSplitKeepsTheTrainingScansOutOfTheEvaluation) {
+  const std::string sim = tempDir("split"), out = tempDir("split_out");
+  ASSERT_EQ(run("simulate --route short --scans 40 -q --out " + sim).status, 0);
+  { std::ofstream(sim + "/bow.yaml") << "features:\n  extractor: orb\nindex: bow\n"; }
+  const Result r = run("evaluate " + sim + "/sequence.bag --ground-truth " + sim +
+                       "/ground_truth_tum.txt --config " + sim +
+                       "/bow.yaml --train-split 0.25 --voc-levels 3 --exclusion-window 5 -q "
+                       "--out " +
+                       out);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const nlohmann::json j = readJson(out + "/summary.json");
+  EXPECT_EQ(j["scans_total"], 40);
+  EXPECT_EQ(j["scans_train"], 10);  // the first quarter
+  EXPECT_EQ(j["scans_evaluated"], 30);
+  EXPECT_EQ(j["vocabularies"]["orb"]["images"], 10);
+  EXPECT_EQ(j["vocabularies"]["orb"]["levels"], 3);
+  EXPECT_TRUE(std::filesystem::exists(out + "/vocabularies/orb.voc"));
+  const nlohmann::json& c = row(j, "FAST-ORB-BoW", true);
+  EXPECT_EQ(c["vocabulary"], out + "/vocabularies/orb.voc");
+  EXPECT_EQ(c["database"]["keyframes"], 30);
+  EXPECT_EQ(c["exclusion_window"], 5);
+  // The evaluated stamps start at the 11th cloud: 10 Hz, so 1.0 s after the first.
+  std::ifstream csv(out + "/queries.csv");
+  std::string header, first;
+  std::getline(csv, header);
+  std::getline(csv, first);
+  const nlohmann::json sim_summary = readJson(sim + "/summary.json");
+  const double t0 = sim_summary["start_time"].get<double>();
+  std::stringstream fields(first);
+  std::string f[4];
+  for (auto& v : f) std::getline(fields, v, ',');
+  EXPECT_NEAR(std::stod(f[3]) - t0, 1.0, 1e-3);
+  std::filesystem::remove_all(sim);
   std::filesystem::remove_all(out);
 }
 
