@@ -27,7 +27,6 @@
 #include "intensity_loop_closure/core/evaluation.h"
 #include "intensity_loop_closure/core/ground_truth.h"
 #include "intensity_loop_closure/core/panorama_builder.h"
-#include "intensity_loop_closure/core/sim_output.h"
 #include "intensity_loop_closure/io/config_yaml.h"
 
 namespace ilc {
