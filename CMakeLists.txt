@@ -257,6 +257,8 @@ add_executable(ilc
   src/tools/command_features.cpp
   src/tools/command_train_vocabulary.cpp
   src/tools/command_simulate.cpp
+  src/tools/command_match.cpp
+  src/tools/command_db.cpp
 )
 target_include_directories(ilc PRIVATE src/tools)
 target_link_libraries(ilc ilc_ros nlohmann_json::nlohmann_json)

@@ -300,6 +300,7 @@ DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::str
                        "matcher", "verifier", "database_dir", "read_only", "snapshot_interval"});
     std::string sensor = "os1-64";
     readKey(node, "", "sensor", sensor);
+    s.sensor_given = static_cast<bool>(node["sensor"]);
     s.preset = loadSensorPreset(
         resolvePath(sensor, isFile(resolvePath(sensor, base_dir)) ? base_dir : std::string()));
     if (node["projection"]) {

@@ -19,5 +19,11 @@ void addTrainVocabularyCommand(CLI::App& app);
 /// @brief `ilc simulate --sensor S --route NAME|--route-file F --seed N --out DIR`.
 void addSimulateCommand(CLI::App& app);
 
+/// @brief `ilc match A B [--config F] [--json]`.
+void addMatchCommand(CLI::App& app);
+
+/// @brief `ilc db info|verify DIR [--json]`.
+void addDbCommand(CLI::App& app);
+
 }  // namespace tools
 }  // namespace ilc

@@ -12,6 +12,8 @@ int main(int argc, char** argv) {
   ilc::tools::addFeaturesCommand(app);
   ilc::tools::addTrainVocabularyCommand(app);
   ilc::tools::addSimulateCommand(app);
+  ilc::tools::addMatchCommand(app);
+  ilc::tools::addDbCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -7,10 +7,12 @@
 #include <array>
 #include <cstdio>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "intensity_loop_closure/core/loop_detector.h"
 #include "test_data.h"
 
 namespace {
@@ -168,6 +170,88 @@ TEST(IlcCli, BadInputIsAClearError) {
   EXPECT_NE(run.status, 0);
   run = ilc("nosuchcommand");
   EXPECT_NE(run.status, 0);
+}
+
+TEST(IlcCli, MatchRecoversTheSdkPoseBetweenTwoOusterFrames) {
+  ILC_SHARED_DATA_OR_SKIP(data);
+  // Frames 0 and 2 of the OS1-128 recording; the Ouster SDK's KITTI poses put frame 2 at
+  // (0.4978, 0.0060, -0.0006) m in frame 0. Measured: (0.503, 0.018, 0.009), 164 inliers.
+  const std::string bag = data + "/ouster/os1_128_lb_3frames.bag";
+  const Result run = ilc("match " + bag + " " + bag + " --index-b 2 --json");
+  ASSERT_EQ(run.status, 0) << run.out;
+  const nlohmann::json j = lastJson(run);
+  EXPECT_TRUE(j["accepted"].get<bool>());
+  EXPECT_GE(j["inliers"].get<int>(), 100);
+  EXPECT_GE(j["matches"].get<int>(), j["inliers"].get<int>());
+  EXPECT_GE(j["score"].get<double>(), 0.0);
+  EXPECT_GT(j["time_ms"].get<double>(), 0.0);
+  EXPECT_EQ(j["sensor"], "os1-128");
+  const auto t = j["transform"].get<std::vector<double>>();
+  ASSERT_EQ(t.size(), 16U);
+  EXPECT_NEAR(t[3], 0.4978, 0.05);
+  EXPECT_NEAR(t[7], 0.0060, 0.05);
+  EXPECT_NEAR(t[11], -0.0006, 0.05);
+  EXPECT_NEAR(t[0], 1.0, 1e-3);  // hardly any rotation
+  EXPECT_EQ(t[12], 0.0);
+  EXPECT_EQ(t[15], 1.0);
+}
+
+TEST(IlcCli, MatchRejectsScansOfDifferentPlaces) {
+  ILC_SHARED_DATA_OR_SKIP(data);
+  const std::string kitti = data + "/kitti00/sequences/00/velodyne/";
+  Result run = ilc("match " + kitti + "000000.bin " + kitti + "000015.bin --json");
+  ASSERT_EQ(run.status, 0) << run.out;
+  EXPECT_FALSE(lastJson(run)["accepted"].get<bool>());
+  EXPECT_FALSE(lastJson(run)["reason"].get<std::string>().empty());
+  // Two recordings of different streets with different sensors: one preset is needed.
+  run = ilc("match " + data + "/ouster/os2_128_street.bag " + data + "/ouster/os1_32.bag");
+  EXPECT_EQ(run.status, 1);
+  EXPECT_NE(run.out.find("the scans need one sensor preset"), std::string::npos) << run.out;
+  run = ilc("match " + kitti + "000000.bin " + kitti + "000001.bin --config /nonexistent.yaml");
+  EXPECT_EQ(run.status, 1);
+  EXPECT_NE(run.out.find("'/nonexistent.yaml' does not exist"), std::string::npos) << run.out;
+}
+
+TEST(IlcCli, DbInfoAndVerifyReportADatabaseAndItsDamage) {
+  ILC_SHARED_DATA_OR_SKIP(data);
+  const std::string dir = ::testing::TempDir() + "/ilc_cli_db_" + std::to_string(::getpid());
+  {
+    ilc::LoopDetectorConfig config;
+    config.projection = ilc::test::sensorPreset("hdl64e");
+    config.database_dir = dir;
+    config.exclusion_window = 1;
+    ilc::LoopDetector detector(config);
+    for (const int frame : {0, 1, 2, 3, 4, 5, 15}) {
+      detector.process(ilc::test::loadKittiScan(frame).view(), frame);
+    }
+  }
+  Result run = ilc("db info " + dir + " --json");
+  ASSERT_EQ(run.status, 0) << run.out;
+  nlohmann::json j = nlohmann::json::parse(run.out);
+  EXPECT_EQ(j["keyframes"], 7);
+  EXPECT_EQ(j["sessions"].size(), 1U);
+  EXPECT_EQ(j["shape"]["extractor"], "orb");
+  EXPECT_EQ(j["snapshot_keyframes"], 7);
+  run = ilc("db verify " + dir + " --json");
+  ASSERT_EQ(run.status, 0) << run.out;
+  j = nlohmann::json::parse(run.out);
+  EXPECT_TRUE(j["ok"].get<bool>());
+  EXPECT_TRUE(j["index_checked"].get<bool>());
+  EXPECT_GT(j["descriptors"].get<int>(), 7 * 100);
+  // A damaged snapshot is a problem (exit status 2); the text report names it.
+  {
+    std::FILE* f = std::fopen((dir + "/index.snapshot").c_str(), "r+b");
+    ASSERT_NE(f, nullptr);
+    std::fseek(f, 40, SEEK_SET);
+    std::fputc(0x5A, f);
+    std::fclose(f);
+  }
+  run = ilc("db verify " + dir);
+  EXPECT_EQ(run.status, 2) << run.out;
+  EXPECT_NE(run.out.find("PROBLEM: index snapshot unreadable"), std::string::npos) << run.out;
+  run = ilc("db info /nonexistent/db");
+  EXPECT_EQ(run.status, 1);
+  EXPECT_NE(run.out.find("'/nonexistent/db' does not exist"), std::string::npos) << run.out;
 }
 
 }  // namespace

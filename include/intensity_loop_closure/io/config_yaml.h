@@ -47,6 +47,7 @@ std::vector<std::string> listSensorPresets();
 struct DetectorSettings {
   SensorPreset preset;          ///< from `sensor:` (default os1-64) with `projection:`/`cloud:`
   LoopDetectorConfig detector;  ///< projection = preset.projection
+  bool sensor_given = false;    ///< the configuration named the sensor (else os1-64 was assumed)
 };
 /// @brief Reads @p node (a map with the keys of config/loop_closure.yaml, all optional) over the
 /// defaults; @p what names the source in errors. Throws ConfigError naming the key, its value

@@ -1,0 +1,122 @@
+/// `ilc match A B`: one scan against another, through the detector's own extraction and
+/// verification: the retrieval score, the descriptor pairs, the RANSAC inliers and the pose of
+/// B's sensor frame in A's.
+#include <iostream>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "commands.h"
+#include "input_loader.h"
+#include "intensity_loop_closure/core/loop_detector.h"
+#include "intensity_loop_closure/io/config_yaml.h"
+
+namespace ilc {
+namespace tools {
+namespace {
+
+struct MatchOptions {
+  InputSpec a;
+  InputSpec b;
+  std::string config;
+  bool json = false;
+};
+
+void runMatch(MatchOptions o) {
+  DetectorSettings settings = loadDetectorSettings(o.config);
+  // The sensor: --sensor, else that of a configuration given with --config, else guessed from
+  // the clouds (the package's default configuration names os1-64 only as its default).
+  if (o.a.sensor.empty() && !o.config.empty() && settings.sensor_given) {
+    o.a.sensor = settings.preset.name;
+  }
+  if (o.b.sensor.empty()) o.b.sensor = o.a.sensor;
+  const LoadedScan a = loadScan(o.a);
+  const LoadedScan b = loadScan(o.b);
+  if (a.preset.name != b.preset.name) {
+    throw std::invalid_argument("the scans need one sensor preset: A is " + a.preset.name +
+                                ", B is " + b.preset.name + " (give --sensor)");
+  }
+  LoopDetectorConfig config = settings.detector;
+  config.projection = a.preset.projection;
+  config.database_dir.clear();
+  config.read_only = false;
+  config.exclusion_window = 0;
+  LoopDetector detector(config);
+  detector.process(a.points.view(), a.stamp);
+  const DetectionResult r = detector.compare(b.points.view(), b.stamp, 0);
+  const LoopCandidate& c = r.candidates.at(0);
+  const bool accepted = !r.loop_closures.empty();
+  Eigen::Matrix4d t = Eigen::Matrix4d::Identity();
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
+  double rmse = 0.0;
+  if (accepted) {
+    t = r.loop_closures[0].transform.matrix();
+    covariance = r.loop_closures[0].covariance;
+    rmse = r.loop_closures[0].rmse;
+  }
+  if (o.json) {
+    nlohmann::json j;
+    j["a"] = a.source;
+    j["b"] = b.source;
+    j["sensor"] = a.preset.name;
+    j["extractor"] = detector.extractorName();
+    j["index"] = toString(config.index);
+    j["keypoints_a"] = detector.keyframe(0).descriptors.rows;
+    j["keypoints_b"] = r.keypoints;
+    j["accepted"] = accepted;
+    j["score"] = c.score;
+    j["matches"] = c.matches;
+    j["inliers"] = c.inliers;
+    j["reason"] = c.reason;
+    j["rmse"] = rmse;
+    std::vector<double> rows;
+    for (int i = 0; i < 4; ++i) {
+      for (int k = 0; k < 4; ++k) rows.push_back(t(i, k));
+    }
+    j["transform"] = rows;  // row-major: pose of B's sensor frame in A's sensor frame
+    std::vector<double> cov(covariance.data(), covariance.data() + 36);  // symmetric
+    j["covariance"] = cov;
+    j["time_ms"] = r.timings.total_ms;
+    std::cout << j.dump() << "\n";
+    return;
+  }
+  std::cout << b.source << " against " << a.source << " (" << detector.extractorName() << ", "
+            << toString(config.index) << "): score " << c.score << ", " << c.matches
+            << " descriptor pairs, " << c.inliers
+            << " inliers: " << (accepted ? "accepted" : "rejected (" + c.reason + ")") << "\n";
+  if (accepted) {
+    const Eigen::Vector3d xyz = t.block<3, 1>(0, 3);
+    const double yaw = std::atan2(t(1, 0), t(0, 0)) * 180.0 / M_PI;
+    std::cout << "B in A: x " << xyz.x() << " m, y " << xyz.y() << " m, z " << xyz.z() << " m, yaw "
+              << yaw << " deg, rmse " << rmse << " m\n";
+  }
+  std::cout << "time " << r.timings.total_ms << " ms (extraction " << r.timings.extraction_ms
+            << ", verification " << r.timings.verification_ms << ")\n";
+}
+
+}  // namespace
+
+void addMatchCommand(CLI::App& app) {
+  auto o = std::make_shared<MatchOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "match", "Match scan B against scan A: score, descriptor pairs, inliers, pose of B in A");
+  cmd->add_option("a", o->a.path, "Scan A: .bag, .bin (KITTI), .pcd or 'synthetic'")->required();
+  cmd->add_option("b", o->b.path, "Scan B (same kinds)")->required();
+  cmd->add_option("--topic", o->a.topic, "Bag topic (default: the bag's PointCloud2 topic)");
+  cmd->add_option("--index-a", o->a.index, "Which cloud of A's bag topic, from 0")->default_val(0);
+  cmd->add_option("--index-b", o->b.index, "Which cloud of B's bag topic, from 0")->default_val(0);
+  cmd->add_option("--sensor", o->a.sensor,
+                  "Sensor preset or YAML file (default: the configuration's, else guessed)");
+  cmd->add_option("--config", o->config,
+                  "Detector configuration (default: the package's config/loop_closure.yaml)");
+  cmd->add_flag("--json", o->json, "Print one JSON object");
+  cmd->callback([o]() {
+    MatchOptions options = *o;
+    options.b.topic = options.a.topic;
+    options.b.sensor = options.a.sensor;
+    runMatch(options);
+  });
+}
+
+}  // namespace tools
+}  // namespace ilc
