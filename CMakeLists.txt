@@ -221,6 +221,8 @@ set(ILC_BENCHMARKS
   bow
   # simulator (issue 8)
   simulator
+  # loop detector (issue 6)
+  loop_detector
 )
 if(ILC_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)

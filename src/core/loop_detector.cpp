@@ -588,16 +588,30 @@ DetectionResult LoopDetector::process(const PointView& scan, double stamp,
 
 DetectionResult LoopDetector::processPanorama(Panorama panorama, double stamp,
                                               const std::optional<Eigen::Isometry3d>& pose) {
-  DetectionResult result;
-  auto t = Clock::now();
-  result.features = extractor_->extract(panorama);
+  const auto t = Clock::now();
+  Features features = extractor_->extract(panorama);
+  const double extraction_ms = msSince(t);
+  DetectionResult result = processFeatures(std::move(features), stamp, pose);
   result.panorama = std::move(panorama);
-  result.timings.extraction_ms = msSince(t);
+  result.timings.extraction_ms = extraction_ms;
+  result.timings.total_ms += extraction_ms;
+  return result;
+}
+
+DetectionResult LoopDetector::processFeatures(Features features, double stamp,
+                                              const std::optional<Eigen::Isometry3d>& pose) {
+  if (features.format != extractor_->descriptorFormat() && !features.empty()) {
+    throw std::invalid_argument("processFeatures: " + features.format.toString() +
+                                " descriptors, the detector's extractor gives " +
+                                extractor_->descriptorFormat().toString());
+  }
+  DetectionResult result;
+  result.features = std::move(features);
   result.keypoints = result.features.size();
   result.keyframe_id = keyframes_.size();
   result.session = session_;
 
-  t = Clock::now();
+  auto t = Clock::now();
   result.candidates = retrieve(result.features, result.keyframe_id);
   result.timings.query_ms = msSince(t);
 

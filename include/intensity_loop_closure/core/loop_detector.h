@@ -194,6 +194,12 @@ class LoopDetector {
   /// @brief Same from a panorama already built with this detector's projection.
   DetectionResult processPanorama(Panorama panorama, double stamp,
                                   const std::optional<Eigen::Isometry3d>& pose = std::nullopt);
+  /// @brief Same from features already extracted with this detector's extractor (e.g. once per
+  /// extractor for several index configurations); the result has no panorama.
+  DetectionResult processFeatures(Features features, double stamp,
+                                  const std::optional<Eigen::Isometry3d>& pose = std::nullopt);
+  /// @brief Features of @p panorama with this detector's extractor.
+  Features extract(const Panorama& panorama) const { return extractor_->extract(panorama); }
 
   /// @brief Scores and verifies one scan against keyframe @p match_id only, without inserting it
   /// (for `ilc match` and diagnostics): one candidate, verified whatever its score and whether

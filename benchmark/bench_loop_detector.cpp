@@ -1,0 +1,179 @@
+// The whole LoopDetector::process() per OS1-64 scan (projection, ORB, HBST query with the
+// exclusion window, verification of the top 5, insertion) against databases of 1k and 10k
+// keyframes, in memory and in a SQLite database directory, with the median and p95 of each
+// stage as counters (milliseconds).
+//
+// Scans: simulated OS1-64 revolutions along the default town route (ilc simulate's world).
+// Database: the features of 200 scans of the route, each keyframe a copy of one of them with
+// 10 % of its descriptor bits flipped (a deterministic RNG), so that the tree holds 1k / 10k
+// distinct, realistically distributed ORB descriptors without rendering 10k scans.
+#include <benchmark/benchmark.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "intensity_loop_closure/core/lidar_simulator.h"
+#include "intensity_loop_closure/core/loop_detector.h"
+#include "intensity_loop_closure/core/panorama_builder.h"
+#include "intensity_loop_closure/core/sim_sequence.h"
+#include "test_data.h"
+
+namespace {
+using namespace ilc;
+
+LoopDetectorConfig benchConfig() {
+  LoopDetectorConfig c;
+  c.projection = test::sensorPreset("os1_64");
+  c.features = FeatureConfig::paperPreset(ExtractorType::kOrb);
+  c.features.vertical_upsample = 2;
+  return c;
+}
+
+struct Scans {
+  std::vector<SimScan> queries;     // rendered scans that are processed in the loop
+  std::vector<Features> keyframes;  // features of the scans the database is made of
+};
+
+PointView viewOf(const SimScan& s) {
+  PointView v;
+  v.size = s.size();
+  v.x = s.x.data();
+  v.y = s.y.data();
+  v.z = s.z.data();
+  v.intensity = s.intensity.data();
+  v.valid = s.valid.data();
+  v.height = static_cast<uint32_t>(s.rows);
+  v.width = static_cast<uint32_t>(s.cols);
+  return v;
+}
+
+const Scans& scans() {
+  static const Scans s = [] {
+    Scans out;
+    SequenceConfig config;
+    SequenceSimulator sim(config);
+    const LoopDetectorConfig dc = benchConfig();
+    const PanoramaBuilder builder(dc.projection);
+    const std::unique_ptr<FeatureExtractor> extractor = createFeatureExtractor(dc.features);
+    const std::size_t n = sim.scanCount();
+    for (std::size_t i = 0; i < 200; ++i) {
+      SimScan scan;
+      sim.render(i * n / 200, scan);
+      out.keyframes.push_back(extractor->extract(builder.build(viewOf(scan))));
+    }
+    for (std::size_t i = 0; i < 40; ++i) {
+      SimScan scan;
+      sim.render((i * n / 40 + n / 80) % n, scan);  // between the keyframes' places
+      out.queries.push_back(std::move(scan));
+    }
+    return out;
+  }();
+  return s;
+}
+
+Features perturbed(const Features& f, std::mt19937& rng) {
+  Features out = f;
+  out.descriptors = f.descriptors.clone();
+  std::bernoulli_distribution flip(0.10);
+  for (int r = 0; r < out.descriptors.rows; ++r) {
+    uint8_t* row = out.descriptors.ptr(r);
+    for (int b = 0; b < out.descriptors.cols * 8; ++b) {
+      if (flip(rng)) row[b / 8] = static_cast<uint8_t>(row[b / 8] ^ (1U << (b % 8)));
+    }
+  }
+  return out;
+}
+
+std::string tempDir() {
+  std::string pattern = "/tmp/ilc_bench_detector_XXXXXX";
+  if (::mkdtemp(pattern.data()) == nullptr) std::abort();
+  return pattern;
+}
+
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const auto i = static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5);
+  return v[i];
+}
+
+void processAt(benchmark::State& state, bool on_disk) {
+  const auto keyframes = static_cast<std::size_t>(state.range(0));
+  const Scans& s = scans();
+  LoopDetectorConfig config = benchConfig();
+  std::string dir;
+  if (on_disk) {
+    dir = tempDir();
+    config.database_dir = dir;
+    config.snapshot_interval = 0;  // a snapshot of the whole tree is measured separately
+  }
+  auto detector = std::make_unique<LoopDetector>(config);
+  std::mt19937 rng(7);
+  for (std::size_t i = 0; i < keyframes; ++i) {
+    detector->processFeatures(perturbed(s.keyframes[i % s.keyframes.size()], rng),
+                              static_cast<double>(i));
+  }
+  std::vector<double> total, projection, extraction, query, verification, insertion;
+  std::size_t k = 0;
+  std::size_t closures = 0;
+  for (auto _ : state) {
+    const SimScan& scan = s.queries[k % s.queries.size()];
+    const DetectionResult r = detector->process(viewOf(scan), 1e6 + static_cast<double>(k));
+    total.push_back(r.timings.total_ms);
+    projection.push_back(r.timings.projection_ms);
+    extraction.push_back(r.timings.extraction_ms);
+    query.push_back(r.timings.query_ms);
+    verification.push_back(r.timings.verification_ms);
+    insertion.push_back(r.timings.insertion_ms);
+    closures += r.loop_closures.size();
+    ++k;
+  }
+  state.counters["median_ms"] = percentile(total, 0.5);
+  state.counters["p95_ms"] = percentile(total, 0.95);
+  state.counters["projection_ms"] = percentile(projection, 0.5);
+  state.counters["extraction_ms"] = percentile(extraction, 0.5);
+  state.counters["query_ms"] = percentile(query, 0.5);
+  state.counters["verification_ms"] = percentile(verification, 0.5);
+  state.counters["insertion_ms"] = percentile(insertion, 0.5);
+  state.counters["closures_per_scan"] =
+      static_cast<double>(closures) / static_cast<double>(std::max<std::size_t>(k, 1));
+  state.counters["descriptors"] = static_cast<double>(detector->status().index_entries);
+  if (on_disk) {
+    const auto t0 = std::chrono::steady_clock::now();
+    detector->saveSnapshot();
+    state.counters["snapshot_ms"] =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    detector.reset();
+    const auto t1 = std::chrono::steady_clock::now();
+    LoopDetectorConfig reopen = config;
+    LoopDetector reopened(reopen);
+    state.counters["reopen_ms"] =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count();
+    const std::string cmd = "rm -rf '" + dir + "'";
+    if (std::system(cmd.c_str()) != 0) state.SkipWithError("cannot remove the database");
+  }
+}
+
+void BM_ProcessInMemory(benchmark::State& state) { processAt(state, false); }
+void BM_ProcessWithDatabase(benchmark::State& state) { processAt(state, true); }
+
+BENCHMARK(BM_ProcessInMemory)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->Iterations(200)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ProcessWithDatabase)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->Iterations(200)
+    ->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
