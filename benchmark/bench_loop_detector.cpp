@@ -111,7 +111,8 @@ void processAt(benchmark::State& state, bool on_disk) {
   if (on_disk) {
     dir = tempDir();
     config.database_dir = dir;
-    config.snapshot_interval = 0;  // a snapshot of the whole tree is measured separately
+    // Periodic snapshots (default every 500 keyframes) run in the background; the copy of the
+    // tree they start with is part of process(). snapshot_ms: a synchronous one at the end.
   }
   auto detector = std::make_unique<LoopDetector>(config);
   std::mt19937 rng(7);

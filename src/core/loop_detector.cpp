@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <future>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -230,6 +231,7 @@ LoopDetector::LoopDetector(LoopDetectorConfig config, DetectorLog log)
 
 LoopDetector::~LoopDetector() {
   try {
+    waitForSnapshot();
     saveSnapshot();
   } catch (const std::exception& e) {
     log(std::string("could not write the index snapshot on shutdown: ") + e.what());
@@ -354,19 +356,46 @@ void LoopDetector::addToIndex(const StoredKeyframe& keyframe) {
   ++index_->images;
 }
 
-void LoopDetector::saveSnapshot() {
-  if (!store_ || config_.read_only) return;
-  if (snapshot_keyframes_ == keyframes_.size() &&
-      fileExists(config_.database_dir + "/" + kSnapshotFile)) {
-    return;
-  }
+std::vector<uint8_t> LoopDetector::snapshotPayload() const {
   BinaryWriter out;
   out.putString(shapeFingerprint(shape()));
   out.put<uint64_t>(keyframes_.size());
   out.putVector(index_->serialise());
+  return out.release();
+}
+
+void LoopDetector::waitForSnapshot() {
+  if (!snapshot_job_.valid()) return;
+  try {
+    snapshot_job_.get();
+  } catch (const std::exception& e) {
+    snapshot_keyframes_ = 0;  // the file on disk is the previous one (written atomically)
+    log(std::string("could not write the index snapshot: ") + e.what());
+  }
+}
+
+void LoopDetector::saveSnapshot() {
+  if (!store_ || config_.read_only) return;
+  waitForSnapshot();
+  if (snapshot_keyframes_ == keyframes_.size() &&
+      fileExists(config_.database_dir + "/" + kSnapshotFile)) {
+    return;
+  }
   saveEnvelope(config_.database_dir + "/" + kSnapshotFile, kSnapshotMagic, kSnapshotVersion,
-               out.buffer());
+               snapshotPayload());
   snapshot_keyframes_ = keyframes_.size();
+}
+
+void LoopDetector::startBackgroundSnapshot() {
+  waitForSnapshot();
+  // The tree is copied here (tens of ms at 10k keyframes); checksum, write and fsync (seconds
+  // for a large tree) run on another thread, so process() does not stall on the disk.
+  auto payload = std::make_shared<std::vector<uint8_t>>(snapshotPayload());
+  const std::string path = config_.database_dir + "/" + kSnapshotFile;
+  snapshot_keyframes_ = keyframes_.size();
+  snapshot_job_ = std::async(std::launch::async, [payload, path]() {
+    saveEnvelope(path, kSnapshotMagic, kSnapshotVersion, *payload);
+  });
 }
 
 uint32_t LoopDetector::startSession() {
@@ -641,7 +670,7 @@ DetectionResult LoopDetector::processFeatures(Features features, double stamp,
     if (store_ && config_.snapshot_interval > 0 &&
         keyframes_.size() - snapshot_keyframes_ >=
             static_cast<uint64_t>(config_.snapshot_interval)) {
-      saveSnapshot();
+      startBackgroundSnapshot();
     }
   }
   result.timings.insertion_ms = msSince(t);

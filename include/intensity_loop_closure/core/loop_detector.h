@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <future>
 #include <memory>
 #include <optional>
 #include <string>
@@ -206,7 +207,8 @@ class LoopDetector {
   /// or not verification is configured. Throws std::out_of_range for an unknown keyframe.
   DetectionResult compare(const PointView& scan, double stamp, uint64_t match_id);
 
-  /// @brief Writes the index snapshot now (no-op in memory or read-only mode).
+  /// @brief Writes the index snapshot now and waits for it (no-op in memory or read-only
+  /// mode). The periodic snapshots of process() are written on a background thread.
   void saveSnapshot();
   /// @brief Ends the current session and starts a new one; returns its id. Scans of the new
   /// session are not excluded by the previous session's recent scans.
@@ -239,6 +241,9 @@ class LoopDetector {
   bool verifyCandidate(const Features& features, const DetectionResult& result, LoopCandidate& c,
                        LoopClosure& closure) const;
   void log(const std::string& line) const;
+  std::vector<uint8_t> snapshotPayload() const;
+  void startBackgroundSnapshot();
+  void waitForSnapshot();
 
   LoopDetectorConfig config_;
   DetectorLog log_;
@@ -252,6 +257,7 @@ class LoopDetector {
   uint32_t session_ = 1;
   uint64_t session_start_ = 0;  ///< first keyframe id of the current session
   uint64_t snapshot_keyframes_ = 0;
+  std::future<void> snapshot_job_;  ///< the periodic snapshot being written
 };
 
 /// @brief The keyframe of @p features as the detector stores it.
