@@ -30,6 +30,20 @@ endfunction()
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs features2d dnn)
 find_package(Eigen3 REQUIRED)
 find_package(SQLite3 REQUIRED)
+# PCL for the optional GICP refinement (registration, filters). Found by hand: PCLConfig.cmake
+# looks for VTK, whose Debian config fails without MPI, and the core needs none of it.
+find_path(PCL_INCLUDE_DIR pcl/registration/gicp.h PATH_SUFFIXES pcl-1.14 pcl-1.13 pcl-1.12)
+set(ILC_PCL_LIBRARIES)
+foreach(component registration filters search kdtree common)
+  find_library(PCL_${component}_LIBRARY pcl_${component})
+  if(NOT PCL_${component}_LIBRARY)
+    message(FATAL_ERROR "libpcl_${component} not found: install libpcl-dev (scripts/setup.sh)")
+  endif()
+  list(APPEND ILC_PCL_LIBRARIES ${PCL_${component}_LIBRARY})
+endforeach()
+if(NOT PCL_INCLUDE_DIR)
+  message(FATAL_ERROR "PCL headers not found: install libpcl-dev (scripts/setup.sh)")
+endif()
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json REQUIRED)
 
@@ -105,12 +119,17 @@ set(ILC_CORE_SOURCES
   src/core/geometric_verifier.cpp
   src/core/keyframe_store.cpp
   src/core/loop_detector.cpp
+  src/core/icp_refiner.cpp
 )
 add_library(ilc_core ${ILC_CORE_SOURCES})
 target_include_directories(ilc_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_include_directories(ilc_core SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS} ${EIGEN3_INCLUDE_DIRS})
-target_link_libraries(ilc_core PUBLIC ${OpenCV_LIBS} SQLite::SQLite3)
+target_link_libraries(ilc_core PUBLIC ${OpenCV_LIBS} SQLite::SQLite3
+  PRIVATE ${ILC_PCL_LIBRARIES})
+target_include_directories(ilc_core SYSTEM PRIVATE ${PCL_INCLUDE_DIR})
+# GCC 12 reports a false -Warray-bounds inside Eigen's SSE loads as PCL instantiates them.
+set_source_files_properties(src/core/icp_refiner.cpp PROPERTIES COMPILE_OPTIONS -Wno-array-bounds)
 ilc_target_warnings(ilc_core)
 # sqrt without the errno branch: the core never relies on errno from maths functions.
 target_compile_options(ilc_core PRIVATE -fno-math-errno)

@@ -40,6 +40,15 @@ verifier:                 # RANSAC on 3D-3D pairs (the keypoints' 3D points)
   refine_iterations: 3
   seed: 42
 
+icp:                      # optional GICP refinement (PCL) of accepted candidates
+  enabled: false          # true: keyframes also keep a voxel-downsampled cloud
+  voxel_size: 0.5         # metres
+  max_correspondence_distance: 1.0  # metres
+  max_iterations: 30
+  max_fitness: 0.15       # m^2, mean squared correspondence distance to trust the result
+  max_correction: 1.0     # metres the refinement may move the RANSAC transform
+  reject_on_failure: false  # untrusted refinement: reject the candidate (else keep RANSAC's)
+
 database_dir: ""          # "" = in memory; a folder = persistent, crash-safe database
 read_only: false          # true: localise against a saved database without inserting
 snapshot_interval: 500    # keyframes between index snapshots (0 = only on shutdown)

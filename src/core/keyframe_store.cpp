@@ -13,7 +13,7 @@ namespace ilc {
 namespace {
 
 constexpr uint32_t kFeaturesVersion = 1;
-constexpr const char* kSchemaVersion = "1";
+constexpr const char* kSchemaVersion = "2";  // 2: the cloud column
 
 /// A prepared statement that finalises itself.
 class Statement {
@@ -85,11 +85,28 @@ Eigen::Isometry3d decodePose(const std::vector<uint8_t>& bytes, const std::strin
 }
 
 uint32_t rowChecksum(double stamp, int64_t session, const std::vector<uint8_t>& pose,
-                     const std::vector<uint8_t>& features) {
+                     const std::vector<uint8_t>& features, const std::vector<uint8_t>& cloud) {
   uint32_t crc = crc32(&stamp, sizeof(stamp));
   crc = crc32(&session, sizeof(session), crc);
   crc = crc32(pose.data(), pose.size(), crc);
-  return crc32(features.data(), features.size(), crc);
+  crc = crc32(features.data(), features.size(), crc);
+  return crc32(cloud.data(), cloud.size(), crc);
+}
+
+std::vector<uint8_t> encodeCloud(const std::vector<cv::Point3f>& cloud) {
+  std::vector<uint8_t> bytes(cloud.size() * sizeof(cv::Point3f));
+  if (!cloud.empty()) std::memcpy(bytes.data(), cloud.data(), bytes.size());
+  return bytes;
+}
+
+std::vector<cv::Point3f> decodeCloud(const std::vector<uint8_t>& bytes, const std::string& what) {
+  if (bytes.size() % sizeof(cv::Point3f) != 0) {
+    throw StoreError(what + ": cloud of " + std::to_string(bytes.size()) +
+                     " bytes is not a whole number of points");
+  }
+  std::vector<cv::Point3f> cloud(bytes.size() / sizeof(cv::Point3f));
+  if (!cloud.empty()) std::memcpy(cloud.data(), bytes.data(), bytes.size());
+  return cloud;
 }
 
 bool isDirectory(const std::string& path) {
@@ -200,7 +217,8 @@ KeyframeStore::KeyframeStore(const std::string& directory, const StoreShape& sha
       exec("CREATE TABLE IF NOT EXISTS sessions(id INTEGER PRIMARY KEY, started REAL NOT NULL)");
       exec(
           "CREATE TABLE IF NOT EXISTS keyframes(id INTEGER PRIMARY KEY, session INTEGER NOT NULL,"
-          " stamp REAL NOT NULL, pose BLOB, features BLOB NOT NULL, checksum INTEGER NOT NULL)");
+          " stamp REAL NOT NULL, pose BLOB, features BLOB NOT NULL, checksum INTEGER NOT NULL,"
+          " cloud BLOB)");
     }
     StoreShape stored;
     {
@@ -278,8 +296,8 @@ uint64_t KeyframeStore::add(Keyframe& keyframe) {
   const std::vector<uint8_t> pose =
       keyframe.pose ? encodePose(*keyframe.pose) : std::vector<uint8_t>();
   Statement s(db_,
-              "INSERT INTO keyframes(id, session, stamp, pose, features, checksum) "
-              "VALUES(?, ?, ?, ?, ?, ?)");
+              "INSERT INTO keyframes(id, session, stamp, pose, features, checksum, cloud) "
+              "VALUES(?, ?, ?, ?, ?, ?, ?)");
   s.bind(1, static_cast<int64_t>(keyframe.id));
   s.bind(2, static_cast<int64_t>(session_));
   s.bind(3, keyframe.stamp);
@@ -289,7 +307,13 @@ uint64_t KeyframeStore::add(Keyframe& keyframe) {
     s.bindNull(4);
   }
   s.bindBlob(5, features);
-  s.bind(6, static_cast<int64_t>(rowChecksum(keyframe.stamp, session_, pose, features)));
+  const std::vector<uint8_t> cloud = encodeCloud(keyframe.cloud);
+  s.bind(6, static_cast<int64_t>(rowChecksum(keyframe.stamp, session_, pose, features, cloud)));
+  if (cloud.empty()) {
+    s.bindNull(7);
+  } else {
+    s.bindBlob(7, cloud);
+  }
   s.step();  // autocommit: one transaction, durable when step() returns
   return next_id_++;
 }
@@ -331,11 +355,13 @@ Keyframe rowToKeyframe(const Statement& s, const std::string& what) {
   const std::vector<uint8_t> pose = s.isNull(3) ? std::vector<uint8_t>() : s.blob(3);
   const std::vector<uint8_t> features = s.blob(4);
   const auto stored = static_cast<uint32_t>(s.integer(5));
+  const std::vector<uint8_t> cloud = s.isNull(6) ? std::vector<uint8_t>() : s.blob(6);
   const std::string name = what + " keyframe " + std::to_string(k.id);
-  if (rowChecksum(k.stamp, static_cast<int64_t>(k.session), pose, features) != stored) {
+  if (rowChecksum(k.stamp, static_cast<int64_t>(k.session), pose, features, cloud) != stored) {
     throw StoreError(name + ": checksum mismatch (corrupted)");
   }
   if (!pose.empty()) k.pose = decodePose(pose, name);
+  k.cloud = decodeCloud(cloud, name);
   try {
     k.features = decodeFeatures(features, name);
   } catch (const FormatError& e) {
@@ -347,8 +373,9 @@ Keyframe rowToKeyframe(const Statement& s, const std::string& what) {
 }  // namespace
 
 Keyframe KeyframeStore::get(uint64_t id) const {
-  Statement s(db_,
-              "SELECT id, session, stamp, pose, features, checksum FROM keyframes WHERE id = ?");
+  Statement s(
+      db_,
+      "SELECT id, session, stamp, pose, features, checksum, cloud FROM keyframes WHERE id = ?");
   s.bind(1, static_cast<int64_t>(id));
   if (!s.step()) throw StoreError(what() + " has no keyframe " + std::to_string(id));
   return rowToKeyframe(s, what());
@@ -356,9 +383,10 @@ Keyframe KeyframeStore::get(uint64_t id) const {
 
 void KeyframeStore::forEach(uint64_t first,
                             const std::function<void(const Keyframe&)>& visit) const {
-  Statement s(db_,
-              "SELECT id, session, stamp, pose, features, checksum FROM keyframes WHERE id >= ? "
-              "ORDER BY id");
+  Statement s(
+      db_,
+      "SELECT id, session, stamp, pose, features, checksum, cloud FROM keyframes WHERE id >= ? "
+      "ORDER BY id");
   s.bind(1, static_cast<int64_t>(first));
   while (s.step()) visit(rowToKeyframe(s, what()));
 }
@@ -378,8 +406,8 @@ StoreReport KeyframeStore::verify() const {
     report.sessions = static_cast<std::size_t>(s.integer(0));
   }
   uint64_t expected = 0;
-  Statement s(db_,
-              "SELECT id, session, stamp, pose, features, checksum FROM keyframes ORDER BY id");
+  Statement s(
+      db_, "SELECT id, session, stamp, pose, features, checksum, cloud FROM keyframes ORDER BY id");
   while (s.step()) {
     const auto id = static_cast<uint64_t>(s.integer(0));
     if (id != expected) {

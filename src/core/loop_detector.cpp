@@ -139,6 +139,7 @@ std::vector<std::string> LoopDetectorConfig::validate() const {
                         "with `ilc train-vocabulary`)"));
   }
   for (const std::string& p : verifier.validate()) add("verifier." + p);
+  for (const std::string& p : icp.validate()) add(p);
   if (exclusion_window < 0) {
     add(describeProblem("exclusion_window", std::to_string(exclusion_window), "0 or more scans"));
   }
@@ -279,6 +280,7 @@ void LoopDetector::openDatabase() {
                        std::to_string(keyframes_.size()) + ")");
     }
     keyframes_.push_back(toStoredKeyframe(k.id, k.session, k.stamp, k.pose, k.features));
+    keyframes_.back().cloud = k.cloud;
   });
   loadIndex();
   if (config_.read_only) {
@@ -495,8 +497,9 @@ std::vector<LoopCandidate> LoopDetector::retrieve(const Features& features, uint
   return candidates;
 }
 
-bool LoopDetector::verifyCandidate(const Features& features, const DetectionResult& result,
-                                   LoopCandidate& c, LoopClosure& lc) const {
+bool LoopDetector::verifyCandidate(const Features& features, const std::vector<cv::Point3f>& cloud,
+                                   const DetectionResult& result, LoopCandidate& c,
+                                   LoopClosure& lc) const {
   const StoredKeyframe& match = keyframes_.at(c.match_id);
   lc.query_id = result.keyframe_id;
   lc.match_id = c.match_id;
@@ -532,10 +535,28 @@ bool LoopDetector::verifyCandidate(const Features& features, const DetectionResu
   lc.covariance = v.covariance;
   lc.inlier_pairs.reserve(v.inlier_indices.size());
   for (const int i : v.inlier_indices) lc.inlier_pairs.push_back(used[static_cast<std::size_t>(i)]);
-  return v.accepted;
+  if (!v.accepted || !config_.icp.enabled) return v.accepted;
+  if (cloud.empty() || match.cloud.empty())
+    return true;  // no clouds (e.g. keyframes from
+                  // before ICP was turned on)
+  const IcpResult icp = refineWithGicp(cloud, match.cloud, v.transform, config_.icp);
+  c.icp_fitness = icp.fitness;
+  lc.icp_fitness = icp.fitness;
+  if (icp.trusted) {
+    lc.transform = icp.transform;
+    lc.icp_refined = true;
+    return true;
+  }
+  if (config_.icp.reject_on_failure) {
+    c.accepted = false;
+    c.reason = icp.reason;
+    return false;
+  }
+  return true;
 }
 
-void LoopDetector::verifyCandidates(const Features& features, DetectionResult& result) {
+void LoopDetector::verifyCandidates(const Features& features, const std::vector<cv::Point3f>& cloud,
+                                    DetectionResult& result) {
   for (LoopCandidate& c : result.candidates) {
     LoopClosure lc;
     if (!config_.verification) {
@@ -555,7 +576,9 @@ void LoopDetector::verifyCandidates(const Features& features, DetectionResult& r
       result.loop_closures.push_back(std::move(lc));
       continue;
     }
-    if (verifyCandidate(features, result, c, lc)) result.loop_closures.push_back(std::move(lc));
+    if (verifyCandidate(features, cloud, result, c, lc)) {
+      result.loop_closures.push_back(std::move(lc));
+    }
   }
   if (config_.verification) {
     std::stable_sort(
@@ -594,7 +617,10 @@ DetectionResult LoopDetector::compare(const PointView& scan, double stamp, uint6
   result.timings.query_ms = msSince(t);
   t = Clock::now();
   LoopClosure lc;
-  const bool accepted = verifyCandidate(result.features, result, c, lc);
+  const std::vector<cv::Point3f> cloud = config_.icp.enabled
+                                             ? icpCloud(result.panorama, config_.icp.voxel_size)
+                                             : std::vector<cv::Point3f>();
+  const bool accepted = verifyCandidate(result.features, cloud, result, c, lc);
   lc.query_stamp = stamp;
   result.candidates.push_back(c);
   if (accepted) result.loop_closures.push_back(std::move(lc));
@@ -619,8 +645,10 @@ DetectionResult LoopDetector::processPanorama(Panorama panorama, double stamp,
                                               const std::optional<Eigen::Isometry3d>& pose) {
   const auto t = Clock::now();
   Features features = extractor_->extract(panorama);
+  std::vector<cv::Point3f> cloud;
+  if (config_.icp.enabled) cloud = icpCloud(panorama, config_.icp.voxel_size);
   const double extraction_ms = msSince(t);
-  DetectionResult result = processFeatures(std::move(features), stamp, pose);
+  DetectionResult result = processWithCloud(std::move(features), std::move(cloud), stamp, pose);
   result.panorama = std::move(panorama);
   result.timings.extraction_ms = extraction_ms;
   result.timings.total_ms += extraction_ms;
@@ -629,6 +657,12 @@ DetectionResult LoopDetector::processPanorama(Panorama panorama, double stamp,
 
 DetectionResult LoopDetector::processFeatures(Features features, double stamp,
                                               const std::optional<Eigen::Isometry3d>& pose) {
+  return processWithCloud(std::move(features), {}, stamp, pose);
+}
+
+DetectionResult LoopDetector::processWithCloud(Features features, std::vector<cv::Point3f> cloud,
+                                               double stamp,
+                                               const std::optional<Eigen::Isometry3d>& pose) {
   if (features.format != extractor_->descriptorFormat() && !features.empty()) {
     throw std::invalid_argument("processFeatures: " + features.format.toString() +
                                 " descriptors, the detector's extractor gives " +
@@ -645,7 +679,7 @@ DetectionResult LoopDetector::processFeatures(Features features, double stamp,
   result.timings.query_ms = msSince(t);
 
   t = Clock::now();
-  verifyCandidates(result.features, result);
+  verifyCandidates(result.features, cloud, result);
   for (LoopClosure& lc : result.loop_closures) lc.query_stamp = stamp;
   result.timings.verification_ms = msSince(t);
 
@@ -653,11 +687,13 @@ DetectionResult LoopDetector::processFeatures(Features features, double stamp,
   if (!config_.read_only) {
     StoredKeyframe stored =
         toStoredKeyframe(result.keyframe_id, session_, stamp, pose, result.features);
+    stored.cloud = std::move(cloud);
     if (store_) {
       Keyframe k;
       k.stamp = stamp;
       k.pose = pose;
       k.features = result.features;
+      k.cloud = stored.cloud;
       const uint64_t id = store_->add(k);  // committed before anything is reported
       if (id != result.keyframe_id) {
         throw StoreError("database '" + config_.database_dir + "' gave id " + std::to_string(id) +

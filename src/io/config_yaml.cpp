@@ -294,10 +294,11 @@ DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::str
       s.detector.projection = s.preset.projection;
       return s;
     }
-    rejectUnknownKeys(node, "",
-                      {"sensor", "projection", "cloud", "features", "index", "hbst", "vocabulary",
-                       "bow_normalise", "exclusion_window", "top_k", "min_score", "verification",
-                       "matcher", "verifier", "database_dir", "read_only", "snapshot_interval"});
+    rejectUnknownKeys(
+        node, "",
+        {"sensor", "projection", "cloud", "features", "index", "hbst", "vocabulary",
+         "bow_normalise", "exclusion_window", "top_k", "min_score", "verification", "matcher",
+         "verifier", "icp", "database_dir", "read_only", "snapshot_interval"});
     std::string sensor = "os1-64";
     readKey(node, "", "sensor", sensor);
     s.sensor_given = static_cast<bool>(node["sensor"]);
@@ -346,6 +347,20 @@ DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::str
       readKey(n, "verifier.", "min_sample_spread", v.min_sample_spread);
       readKey(n, "verifier.", "refine_iterations", v.refine_iterations);
       readKey(n, "verifier.", "seed", v.seed);
+    }
+    if (const YAML::Node n = node["icp"]) {
+      const std::string q = "icp.";
+      rejectUnknownKeys(n, q,
+                        {"enabled", "voxel_size", "max_correspondence_distance", "max_iterations",
+                         "max_fitness", "max_correction", "reject_on_failure"});
+      IcpConfig& c = d.icp;
+      readKey(n, q, "enabled", c.enabled);
+      readKey(n, q, "voxel_size", c.voxel_size);
+      readKey(n, q, "max_correspondence_distance", c.max_correspondence_distance);
+      readKey(n, q, "max_iterations", c.max_iterations);
+      readKey(n, q, "max_fitness", c.max_fitness);
+      readKey(n, q, "max_correction", c.max_correction);
+      readKey(n, q, "reject_on_failure", c.reject_on_failure);
     }
     readKey(node, "", "database_dir", d.database_dir);
     readKey(node, "", "read_only", d.read_only);

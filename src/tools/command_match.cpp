@@ -69,6 +69,8 @@ void runMatch(MatchOptions o) {
     j["inliers"] = c.inliers;
     j["reason"] = c.reason;
     j["rmse"] = rmse;
+    j["icp_refined"] = accepted && r.loop_closures[0].icp_refined;
+    j["icp_fitness"] = c.icp_fitness;
     std::vector<double> rows;
     for (int i = 0; i < 4; ++i) {
       for (int k = 0; k < 4; ++k) rows.push_back(t(i, k));

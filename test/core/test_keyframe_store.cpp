@@ -32,6 +32,9 @@ Keyframe makeKeyframe(int n, uint32_t seed, bool with_pose) {
     p.translate(Eigen::Vector3d(seed, -2.0, 0.5));
     p.rotate(Eigen::AngleAxisd(0.3 * seed, Eigen::Vector3d::UnitZ()));
     k.pose = p;
+    for (int i = 0; i < 50; ++i) {
+      k.cloud.emplace_back(static_cast<float>(i), 0.5f * static_cast<float>(seed), -1.0f);
+    }
   }
   k.features.format = DescriptorFormat{DescriptorKind::kBinary, 32};
   k.features.image_rows = 64;
@@ -54,6 +57,7 @@ Keyframe makeKeyframe(int n, uint32_t seed, bool with_pose) {
 
 void expectSame(const Keyframe& a, const Keyframe& b) {
   EXPECT_EQ(a.id, b.id);
+  EXPECT_EQ(a.cloud, b.cloud);
   EXPECT_EQ(a.session, b.session);
   EXPECT_EQ(a.stamp, b.stamp);
   ASSERT_EQ(a.pose.has_value(), b.pose.has_value());

@@ -135,6 +135,46 @@ TEST_F(LoopDetectorTest, RecoversTheDisplacementOfARealScanSeenFromAnotherPose) 
   EXPECT_EQ(detector.size(), 1U);  // compare() never inserts
 }
 
+TEST_F(LoopDetectorTest, GicpRefinesTheRansacTransform) {
+  const PointBuffer scan = test::loadKittiScan(0);
+  // GICP alone: the same cloud moved by a known transform, started 0.4 m and 3 degrees off.
+  const PanoramaBuilder builder(kittiConfig().projection);
+  const std::vector<cv::Point3f> cloud = icpCloud(builder.build(scan.view()), 0.5);
+  EXPECT_GT(cloud.size(), 5000U);
+  EXPECT_LT(cloud.size(), 60000U);
+  const Eigen::Isometry3d truth = poseXYYaw(1.5, -0.5, 30.0);
+  std::vector<cv::Point3f> moved;  // the cloud in a frame where p_match = truth * p_moved
+  for (const cv::Point3f& p : cloud) {
+    const Eigen::Vector3d q = truth.inverse() * Eigen::Vector3d(p.x, p.y, p.z);
+    moved.emplace_back(static_cast<float>(q.x()), static_cast<float>(q.y()),
+                       static_cast<float>(q.z()));
+  }
+  IcpConfig icp;
+  icp.enabled = true;
+  const IcpResult r = refineWithGicp(moved, cloud, truth * poseXYYaw(0.3, 0.25, 3.0), icp);
+  EXPECT_TRUE(r.converged);
+  EXPECT_TRUE(r.trusted) << r.reason;
+  EXPECT_LT(translationError(r.transform, truth), 0.02);
+  EXPECT_LT(rotationErrorDeg(r.transform, truth), 0.2);
+  EXPECT_LT(r.fitness, 0.01);
+
+  // In the detector, from the RANSAC transform of a scan seen 2 m and 90 degrees away.
+  LoopDetectorConfig config = kittiConfig();
+  config.icp.enabled = true;
+  LoopDetector detector(config);
+  detector.process(scan.view(), 0.0);
+  const Eigen::Isometry3d displaced = poseXYYaw(-2.0, 1.5, 90.0);
+  const DetectionResult d = detector.compare(seenFrom(scan, displaced).view(), 1.0, 0);
+  ASSERT_EQ(d.loop_closures.size(), 1U) << d.candidates[0].reason;
+  const LoopClosure& lc = d.loop_closures[0];
+  EXPECT_TRUE(lc.icp_refined);
+  EXPECT_GE(lc.icp_fitness, 0.0);
+  EXPECT_LT(translationError(lc.transform, displaced), 0.1);
+  EXPECT_LT(rotationErrorDeg(lc.transform, displaced), 1.0);
+  // The keyframe's cloud persists with it.
+  EXPECT_FALSE(detector.keyframe(0).cloud.empty());
+}
+
 TEST_F(LoopDetectorTest, RetrievesAndVerifiesARotatedRevisit) {
   const PointBuffer scan = test::loadKittiScan(0);
   LoopDetectorConfig config = kittiConfig();

@@ -45,6 +45,7 @@ struct Keyframe {
   double stamp = 0.0;    ///< seconds (acquisition time of the scan)
   std::optional<Eigen::Isometry3d> pose;  ///< sensor pose in the odometry/world frame, if known
   Features features;                      ///< keypoints (with 3D points) and descriptors
+  std::vector<cv::Point3f> cloud;  ///< metres, sensor frame: downsampled scan for ICP (optional)
 };
 
 /// @brief Result of an integrity check.

@@ -20,6 +20,7 @@
 #include "intensity_loop_closure/core/feature_extractor.h"
 #include "intensity_loop_closure/core/geometric_verifier.h"
 #include "intensity_loop_closure/core/hbst_index.h"
+#include "intensity_loop_closure/core/icp_refiner.h"
 #include "intensity_loop_closure/core/keyframe_store.h"
 #include "intensity_loop_closure/core/panorama.h"
 #include "intensity_loop_closure/core/point_view.h"
@@ -76,6 +77,8 @@ struct LoopDetectorConfig {
   bool verification = true;
   MatcherConfig matcher;
   VerifierConfig verifier;
+  /// Optional GICP refinement of accepted candidates (keyframes then keep a downsampled cloud).
+  IcpConfig icp;
   /// Database directory ("" = in memory only, nothing persists).
   std::string database_dir;
   /// Query the database without inserting (localisation against a saved map).
@@ -105,7 +108,8 @@ struct LoopCandidate {
   int matches = 0;     ///< descriptor pairs offered to verification (0 when off)
   int inliers = 0;     ///< 0 when verification is off or failed
   bool accepted = false;
-  std::string reason;  ///< why verification rejected it ("" when accepted)
+  std::string reason;         ///< why verification rejected it ("" when accepted)
+  double icp_fitness = -1.0;  ///< metres^2 when ICP ran, else -1
 };
 
 /// @brief An accepted loop closure, ready for a pose-graph backend.
@@ -120,7 +124,9 @@ struct LoopClosure {
   int matches = 0;     ///< descriptor pairs (0 without verification)
   int inliers = 0;     ///< RANSAC inliers (0 without verification)
   bool verified = false;
-  double rmse = 0.0;  ///< metres, over the inliers
+  double rmse = 0.0;          ///< metres, over the inliers
+  bool icp_refined = false;   ///< the transform is GICP's (else RANSAC's)
+  double icp_fitness = -1.0;  ///< metres^2 when ICP ran, else -1
   /// Pose of the query sensor frame in the match sensor frame (p_match = transform * p_query);
   /// identity without verification.
   Eigen::Isometry3d transform = Eigen::Isometry3d::Identity();
@@ -161,6 +167,7 @@ struct StoredKeyframe {
   cv::Mat descriptors;
   std::vector<cv::Point3f> points;  ///< per keypoint (NaN when it has none)
   std::vector<cv::Point2f> pixels;  ///< per keypoint, panorama pixels
+  std::vector<cv::Point3f> cloud;   ///< downsampled scan for ICP (empty when ICP is off)
 };
 
 /// @brief Receives one line for each notable event (snapshot rebuilt, replayed, written).
@@ -237,9 +244,12 @@ class LoopDetector {
   void loadIndex();
   void addToIndex(const StoredKeyframe& keyframe);
   std::vector<LoopCandidate> retrieve(const Features& features, uint64_t query_id);
-  void verifyCandidates(const Features& features, DetectionResult& result);
-  bool verifyCandidate(const Features& features, const DetectionResult& result, LoopCandidate& c,
-                       LoopClosure& closure) const;
+  void verifyCandidates(const Features& features, const std::vector<cv::Point3f>& cloud,
+                        DetectionResult& result);
+  bool verifyCandidate(const Features& features, const std::vector<cv::Point3f>& cloud,
+                       const DetectionResult& result, LoopCandidate& c, LoopClosure& closure) const;
+  DetectionResult processWithCloud(Features features, std::vector<cv::Point3f> cloud, double stamp,
+                                   const std::optional<Eigen::Isometry3d>& pose);
   void log(const std::string& line) const;
   std::vector<uint8_t> snapshotPayload() const;
   void startBackgroundSnapshot();
