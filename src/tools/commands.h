@@ -19,6 +19,12 @@ void addTrainVocabularyCommand(CLI::App& app);
 /// @brief `ilc simulate --sensor S --route NAME|--route-file F --seed N --out DIR`.
 void addSimulateCommand(CLI::App& app);
 
+/// @brief `ilc match A B [--config F] [--json]`.
+void addMatchCommand(CLI::App& app);
+
+/// @brief `ilc db info|verify DIR [--json]`.
+void addDbCommand(CLI::App& app);
+
 /// @brief `ilc evaluate INPUT [--ground-truth FILE] [--config F | --sweep paper] --out DIR`.
 void addEvaluateCommand(CLI::App& app);
 
