@@ -2,7 +2,9 @@
 
 #include <cctype>
 #include <chrono>
+#include <optional>
 #include <stdexcept>
+#include <tuple>
 #include <utility>
 
 #include "intensity_loop_closure/core/panorama_builder.h"
@@ -22,6 +24,36 @@ Panorama deepCopy(const Panorama& p) {
   c.range = p.range.clone();
   c.points = p.points.clone();
   c.mask = p.mask.clone();
+  return c;
+}
+
+/// Whether two configurations give the same features (every field of FeatureConfig).
+bool sameFeatures(const FeatureConfig& a, const FeatureConfig& b) {
+  const auto fast = [](const FastConfig& f) { return std::tie(f.threshold, f.nonmax_suppression); };
+  const auto orb = [](const OrbConfig& o) {
+    return std::tie(o.features, o.scale_factor, o.levels, o.edge_threshold, o.patch_size,
+                    o.harris_score);
+  };
+  const auto brisk = [](const BriskConfig& k) {
+    return std::tie(k.detector, k.threshold, k.octaves, k.pattern_scale, k.max_features);
+  };
+  const auto surf = [](const SurfConfig& f) {
+    return std::tie(f.detector, f.hessian_threshold, f.octaves, f.octave_layers, f.upright,
+                    f.fast_filter_size, f.max_features);
+  };
+  const auto learned = [](const LearnedConfig& l) {
+    return std::tie(l.model_path, l.convention, l.min_probability, l.max_features, l.nms_radius,
+                    l.border, l.input_multiple, l.cell_size);
+  };
+  return a.type == b.type && fast(a.fast) == fast(b.fast) && orb(a.orb) == orb(b.orb) &&
+         brisk(a.brisk) == brisk(b.brisk) && surf(a.surf) == surf(b.surf) &&
+         learned(a.learned) == learned(b.learned) && a.vertical_upsample == b.vertical_upsample &&
+         a.seam_padding == b.seam_padding && a.max_invalid_fraction == b.max_invalid_fraction;
+}
+
+Features copyOf(const Features& f) {
+  Features c = f;
+  c.descriptors = f.descriptors.clone();
   return c;
 }
 
@@ -144,6 +176,19 @@ DetectorEvaluation::DetectorEvaluation(const ProjectionConfig& projection,
   }
   ids_.resize(entries_.size());
   outcomes_.resize(entries_.size());
+  // Entries with the same features share one extraction (ICP needs the scan's own cloud, which
+  // processFeatures() does not carry, so those extract for themselves).
+  for (std::size_t k = 0; k < entries_.size(); ++k) {
+    feature_source_.push_back(k);
+    if (entries_[k].detector.icp.enabled) continue;
+    for (std::size_t j = 0; j < k; ++j) {
+      if (feature_source_[j] == j && !entries_[j].detector.icp.enabled &&
+          sameFeatures(entries_[j].detector.features, entries_[k].detector.features)) {
+        feature_source_[k] = j;
+        break;
+      }
+    }
+  }
 }
 
 DetectorEvaluation::~DetectorEvaluation() = default;
@@ -157,9 +202,27 @@ void DetectorEvaluation::process(const PointView& scan, double stamp) {
 void DetectorEvaluation::processPanorama(const Panorama& panorama, double stamp,
                                          double projection_ms) {
   const std::size_t index = stamps_.size();
+  // Features extracted once for every group of entries that share them.
+  std::vector<std::optional<Features>> shared(detectors_.size());
+  std::vector<double> shared_ms(detectors_.size(), 0.0);
   for (std::size_t k = 0; k < detectors_.size(); ++k) {
-    // Each detector gets its own copy: none can see what another did to the images.
-    const DetectionResult r = detectors_[k]->processPanorama(deepCopy(panorama), stamp);
+    const std::size_t source = feature_source_[k];
+    if (source == k || shared[source]) continue;
+    const auto start = std::chrono::steady_clock::now();
+    shared[source] = detectors_[source]->extract(panorama);
+    shared_ms[source] = millisecondsSince(start);
+  }
+  for (std::size_t k = 0; k < detectors_.size(); ++k) {
+    const std::size_t source = feature_source_[k];
+    DetectionResult r;
+    if (shared[source]) {
+      // Each detector gets its own copy: none can see what another did to them.
+      r = detectors_[k]->processFeatures(copyOf(*shared[source]), stamp);
+      r.timings.extraction_ms = shared_ms[source];
+      r.timings.total_ms += shared_ms[source];
+    } else {
+      r = detectors_[k]->processPanorama(deepCopy(panorama), stamp);
+    }
     ids_[k][r.keyframe_id] = index;
     QueryOutcome o;
     o.query = index;

@@ -127,7 +127,14 @@ TEST_F(LockstepTest, SecondPassFindsItsTwinAndRetrievalDoesNotDependOnVerificati
   verified.exclusion_window = static_cast<int>(kScans) - 1;
   LoopDetectorConfig retrieval_only = verified;
   retrieval_only.verification = false;
-  DetectorEvaluation evaluation(projection, {{"on", verified}, {"off", retrieval_only}});
+  LoopDetectorConfig brisk = retrieval_only;
+  brisk.features = FeatureConfig::paperPreset(ExtractorType::kBrisk);
+  DetectorEvaluation evaluation(projection,
+                                {{"on", verified}, {"off", retrieval_only}, {"brisk", brisk}});
+  // The two ORB entries share one extraction; BRISK extracts its own.
+  EXPECT_EQ(evaluation.featureSource(0), 0U);
+  EXPECT_EQ(evaluation.featureSource(1), 0U);
+  EXPECT_EQ(evaluation.featureSource(2), 2U);
   ScanPositions positions;
   for (int pass = 0; pass < 2; ++pass) {
     for (std::size_t k = 0; k < kScans; ++k) {
@@ -136,7 +143,7 @@ TEST_F(LockstepTest, SecondPassFindsItsTwinAndRetrievalDoesNotDependOnVerificati
     }
   }
   ASSERT_EQ(evaluation.scans(), 2 * kScans);
-  ASSERT_EQ(evaluation.entries(), 2U);
+  ASSERT_EQ(evaluation.entries(), 3U);
   EXPECT_EQ(evaluation.detector(0).size(), 2 * kScans);
   const auto& on = evaluation.outcomes(0);
   const auto& off = evaluation.outcomes(1);
@@ -146,6 +153,9 @@ TEST_F(LockstepTest, SecondPassFindsItsTwinAndRetrievalDoesNotDependOnVerificati
     EXPECT_GT(on[i].keypoints, 100U);
     EXPECT_GT(on[i].timings.projection_ms, 0.0);
     EXPECT_EQ(on[i].timings.projection_ms, off[i].timings.projection_ms);  // projected once
+    EXPECT_EQ(on[i].timings.extraction_ms, off[i].timings.extraction_ms);  // extracted once
+    EXPECT_EQ(on[i].keypoints, off[i].keypoints);
+    EXPECT_NE(on[i].timings.extraction_ms, evaluation.outcomes(2)[i].timings.extraction_ms);
     // Retrieval is the same whether or not verification follows.
     EXPECT_EQ(on[i].retrieved, off[i].retrieved);
     EXPECT_EQ(on[i].retrieved_match, off[i].retrieved_match);

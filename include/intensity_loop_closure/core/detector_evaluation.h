@@ -87,9 +87,10 @@ std::vector<QueryRecord> toRecords(const std::vector<QueryOutcome>& outcomes, Pr
 std::vector<double> totalMilliseconds(const std::vector<QueryOutcome>& outcomes, Protocol protocol);
 
 /// @brief Several detectors fed the same scans in order. Each scan is projected once with the
-/// shared projection, timed, and given to every detector; each query is answered, then added
-/// (the detector's own order). The detectors are given no pose: ground truth is the caller's,
-/// matched to stamps() afterwards (ground_truth.h).
+/// shared projection, timed, and given to every detector; entries whose feature settings are
+/// identical (and do not refine with ICP) share one extraction, whose time each of them reports.
+/// Each query is answered, then added (the detector's own order). The detectors are given no pose:
+/// ground truth is the caller's, matched to stamps() afterwards (ground_truth.h).
 class DetectorEvaluation {
  public:
   /// @brief Creates one detector per entry, each with @p projection. Throws
@@ -112,6 +113,8 @@ class DetectorEvaluation {
   const EvaluationEntry& entry(std::size_t k) const { return entries_.at(k); }
   const std::vector<QueryOutcome>& outcomes(std::size_t k) const { return outcomes_.at(k); }
   const LoopDetector& detector(std::size_t k) const { return *detectors_.at(k); }
+  /// @brief The entry whose extraction entry @p k uses (k itself when it extracts its own).
+  std::size_t featureSource(std::size_t k) const { return feature_source_.at(k); }
   const std::vector<double>& stamps() const { return stamps_; }
 
  private:
@@ -121,6 +124,7 @@ class DetectorEvaluation {
   /// Per detector: keyframe id -> scan index (ids are the detector's business).
   std::vector<std::unordered_map<uint64_t, std::size_t>> ids_;
   std::vector<std::vector<QueryOutcome>> outcomes_;
+  std::vector<std::size_t> feature_source_;
   std::vector<double> stamps_;
 };
 
