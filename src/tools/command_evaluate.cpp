@@ -426,6 +426,8 @@ void runEvaluate(const EvaluateOptions& o) {
     c["index"] = toString(e.detector.index);
     c["vocabulary"] = e.detector.vocabulary_path;
     c["exclusion_window"] = e.detector.exclusion_window;
+    // Entries with the same feature settings share one extraction (and report its time).
+    c["features_from"] = evaluation.entry(evaluation.featureSource(row.entry)).name;
     if (row.protocol == Protocol::kRetrieval && e.detector.verification)
       c["note"] =
           "retrieval-only figures from the verified run: the best retrieved candidate; "
