@@ -1,9 +1,14 @@
 #!/usr/bin/env bash
 # Configures and builds the package (libraries, nodelet, `ilc`, tests and benchmarks) into
 # $ILC_BUILD_DIR (default: build/). Installs missing Debian packages first.
+# Usage: scripts/build.sh [TARGET...]   (default: everything; e.g. `ilc` for the demo)
 set -euo pipefail
 source "$(dirname "$0")/env.sh"
 "$ILC_ROOT/scripts/setup.sh"
 cmake -S "$ILC_ROOT" -B "$ILC_BUILD_DIR" -DCMAKE_BUILD_TYPE=Release >"$ILC_BUILD_DIR.cmake.log" 2>&1 ||
   { cat "$ILC_BUILD_DIR.cmake.log"; exit 1; }
-cmake --build "$ILC_BUILD_DIR" -j "$(ilc_jobs)"
+if [[ $# -eq 0 ]]; then
+  cmake --build "$ILC_BUILD_DIR" -j "$(ilc_jobs)"
+else
+  cmake --build "$ILC_BUILD_DIR" -j "$(ilc_jobs)" --target "$@"
+fi

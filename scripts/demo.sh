@@ -14,7 +14,8 @@ start=$(date +%s)
 elapsed() { echo "$(($(date +%s) - start)) s"; }
 
 echo "demo: installing what is missing and building (log: $ILC_BUILD_DIR.demo-build.log)"
-"$ILC_ROOT/scripts/build.sh" >"$ILC_BUILD_DIR.demo-build.log" 2>&1 ||
+# Only the `ilc` program (and the libraries it needs): tests and benchmarks are test.sh's.
+"$ILC_ROOT/scripts/build.sh" ilc >"$ILC_BUILD_DIR.demo-build.log" 2>&1 ||
   { tail -50 "$ILC_BUILD_DIR.demo-build.log"; exit 1; }
 ilc="$ILC_BUILD_DIR/devel/lib/intensity_loop_closure/ilc"
 mkdir -p "$out/panoramas"
