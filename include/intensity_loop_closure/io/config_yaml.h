@@ -9,6 +9,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "intensity_loop_closure/core/cloud_decoder.h"
+#include "intensity_loop_closure/core/loop_detector.h"
 #include "intensity_loop_closure/core/projection_config.h"
 
 namespace ilc {
@@ -40,5 +41,18 @@ struct SensorPreset {
 SensorPreset loadSensorPreset(const std::string& name_or_path);
 /// @brief Names of the presets in config/sensors, sorted.
 std::vector<std::string> listSensorPresets();
+
+/// @brief A detector configuration file (config/loop_closure.yaml documents every key): the
+/// sensor preset it names and the detector configuration built on that preset's projection.
+struct DetectorSettings {
+  SensorPreset preset;          ///< from `sensor:` (default os1-64) with `projection:`/`cloud:`
+  LoopDetectorConfig detector;  ///< projection = preset.projection
+};
+/// @brief Reads @p node (a map with the keys of config/loop_closure.yaml, all optional) over the
+/// defaults; @p what names the source in errors. Throws ConfigError naming the key, its value
+/// and the allowed values (also for values LoopDetectorConfig::validate() rejects).
+DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::string& what);
+/// @brief Same from a file ("" = the package's config/loop_closure.yaml).
+DetectorSettings loadDetectorSettings(const std::string& path);
 
 }  // namespace ilc

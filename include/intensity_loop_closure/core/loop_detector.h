@@ -1,0 +1,243 @@
+#pragma once
+/// @file loop_detector.h
+/// @brief The loop detector that the nodelet and the offline tools drive: panorama -> features ->
+/// index query (HBST or bag of words) with the recent scans excluded -> geometric verification of
+/// the best candidates -> the keyframe committed to the database -> the loop closures.
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "intensity_loop_closure/core/bow_database.h"
+#include "intensity_loop_closure/core/feature_extractor.h"
+#include "intensity_loop_closure/core/geometric_verifier.h"
+#include "intensity_loop_closure/core/hbst_index.h"
+#include "intensity_loop_closure/core/keyframe_store.h"
+#include "intensity_loop_closure/core/panorama.h"
+#include "intensity_loop_closure/core/point_view.h"
+#include "intensity_loop_closure/core/projection_config.h"
+
+namespace ilc {
+
+/// @brief Which place-recognition index retrieves the candidates.
+enum class IndexType {
+  kHbst,  ///< Hamming-distance binary search tree (binary descriptors only)
+  kBow,   ///< bag-of-words vocabulary tree with an inverted file (any descriptor)
+};
+IndexType parseIndexType(const std::string& text);
+std::string toString(IndexType type);
+
+/// @brief How descriptors of a query and a candidate are paired for verification.
+struct MatcherConfig {
+  /// A pair is kept when the nearest neighbour is closer than this fraction of the second
+  /// nearest (Lowe's ratio test); 1 = off.
+  double ratio = 0.85;
+  /// Binary descriptors: at most this many differing bits (ORB 256 bits, BRISK 512 bits).
+  int max_hamming = 80;
+  /// Float descriptors: at most this Euclidean distance (SURF and learned descriptors are unit
+  /// length, so distances lie in 0..2).
+  double max_l2 = 0.7;
+  /// Keep only pairs that are each other's nearest neighbour.
+  bool mutual = true;
+};
+
+/// @brief Everything that configures a detector.
+struct LoopDetectorConfig {
+  ProjectionConfig projection;
+  FeatureConfig features;
+  IndexType index = IndexType::kHbst;
+  HbstConfig hbst;
+  /// BoW: vocabulary file written by `ilc train-vocabulary` (required for kBow).
+  std::string vocabulary_path;
+  /// BoW: divide scores by the query's score against the previous scan (DBoW2's normalisation).
+  bool bow_normalise = false;
+  /// Candidates among the most recent this-many scans are ignored (paper: 120).
+  int exclusion_window = 120;
+  /// The best this-many candidates by retrieval score are verified (or reported, without
+  /// verification).
+  int top_k = 5;
+  /// Candidates need at least this retrieval score (HBST: fraction of query descriptors matched,
+  /// BoW: L1 score, both 0..1).
+  double min_score = 0.0;
+  /// Off reproduces the paper's pure retrieval: the best candidate is reported unverified.
+  bool verification = true;
+  MatcherConfig matcher;
+  VerifierConfig verifier;
+  /// Database directory ("" = in memory only, nothing persists).
+  std::string database_dir;
+  /// Query the database without inserting (localisation against a saved map).
+  bool read_only = false;
+  /// The index is snapshotted every this-many keyframes (0: only on shutdown and on request).
+  int snapshot_interval = 500;
+
+  /// @brief Every problem of the configuration, naming the parameter, its value and the allowed
+  /// values; empty when valid.
+  std::vector<std::string> validate() const;
+};
+
+/// @brief Milliseconds spent in each stage of one process() call.
+struct StageTimings {
+  double projection_ms = 0.0;
+  double extraction_ms = 0.0;
+  double query_ms = 0.0;
+  double verification_ms = 0.0;
+  double insertion_ms = 0.0;  ///< database commit and index update
+  double total_ms = 0.0;
+};
+
+/// @brief One retrieved candidate and what verification made of it.
+struct LoopCandidate {
+  uint64_t match_id = 0;
+  double score = 0.0;   ///< retrieval score, 0..1
+  int matches = 0;      ///< descriptor pairs offered to verification (0 when off)
+  int inliers = 0;      ///< 0 when verification is off or failed
+  bool accepted = false;
+  std::string reason;   ///< why verification rejected it ("" when accepted)
+};
+
+/// @brief An accepted loop closure, ready for a pose-graph backend.
+struct LoopClosure {
+  uint64_t query_id = 0;  ///< keyframe id of the query scan (its would-be id in read-only mode)
+  uint64_t match_id = 0;
+  uint32_t query_session = 0;
+  uint32_t match_session = 0;
+  double query_stamp = 0.0;  ///< seconds
+  double match_stamp = 0.0;
+  double score = 0.0;  ///< retrieval score, 0..1
+  int matches = 0;     ///< descriptor pairs (0 without verification)
+  int inliers = 0;     ///< RANSAC inliers (0 without verification)
+  bool verified = false;
+  double rmse = 0.0;  ///< metres, over the inliers
+  /// Pose of the query sensor frame in the match sensor frame (p_match = transform * p_query);
+  /// identity without verification.
+  Eigen::Isometry3d transform = Eigen::Isometry3d::Identity();
+  /// Over (x, y, z, roll, pitch, yaw), metres and radians; without verification a large
+  /// diagonal (the transform is unknown).
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Identity();
+  /// Inlier keypoint pairs (query keypoint index, match keypoint index), for drawing.
+  std::vector<std::pair<int, int>> inlier_pairs;
+};
+
+/// @brief What one process() call produced.
+struct DetectionResult {
+  uint64_t keyframe_id = 0;  ///< id given to the scan (in read-only mode: not stored)
+  uint32_t session = 0;
+  bool inserted = false;     ///< committed to the database (false in read-only mode)
+  std::size_t keypoints = 0;
+  std::vector<LoopCandidate> candidates;  ///< retrieved, best retrieval score first
+  std::vector<LoopClosure> loop_closures; ///< accepted, most inliers (or best score) first
+  StageTimings timings;
+  Panorama panorama;  ///< of the query scan (for display)
+  Features features;  ///< of the query scan
+};
+
+/// @brief What the detector holds, for status reports.
+struct DetectorStatus {
+  std::size_t keyframes = 0;
+  uint32_t session = 0;
+  std::size_t index_entries = 0;  ///< descriptors (HBST) or postings (BoW)
+  uint64_t snapshot_keyframes = 0;  ///< keyframes covered by the last snapshot written or loaded
+};
+
+/// @brief A keyframe as the detector keeps it in memory for verification and display.
+struct StoredKeyframe {
+  uint64_t id = 0;
+  uint32_t session = 0;
+  double stamp = 0.0;
+  std::optional<Eigen::Isometry3d> pose;
+  cv::Mat descriptors;
+  std::vector<cv::Point3f> points;  ///< per keypoint (NaN when it has none)
+  std::vector<cv::Point2f> pixels;  ///< per keypoint, panorama pixels
+};
+
+/// @brief Receives one line for each notable event (snapshot rebuilt, replayed, written).
+using DetectorLog = std::function<void(const std::string&)>;
+
+/// @brief Loop detection over a stream of scans with a durable database.
+///
+/// The database directory holds keyframes.sqlite (see KeyframeStore) and index.snapshot (the
+/// HBST tree or the BoW database, with the number of keyframes it covers). On start the snapshot
+/// is loaded and the keyframes stored after it are replayed into the index; a snapshot that is
+/// missing, stale (covers more keyframes than are stored, or was made with other parameters) or
+/// corrupted is rebuilt from the keyframes, with a log line saying so. Every keyframe is
+/// committed in its own transaction before process() returns its loop closures.
+///
+/// Not thread-safe: one thread calls process(), saveSnapshot() and startSession().
+class LoopDetector {
+ public:
+  static constexpr const char* kSnapshotFile = "index.snapshot";
+
+  /// @brief Throws std::invalid_argument for an invalid configuration, ShapeMismatch when the
+  /// database was made with an incompatible one, StoreError when it cannot be opened.
+  explicit LoopDetector(LoopDetectorConfig config, DetectorLog log = {});
+  /// @brief Writes the index snapshot (read-write databases).
+  ~LoopDetector();
+  LoopDetector(const LoopDetector&) = delete;
+  LoopDetector& operator=(const LoopDetector&) = delete;
+
+  /// @brief Runs the whole pipeline on one scan. Throws std::invalid_argument for a scan the
+  /// projection rejects (nothing is stored then), StoreError when the database fails.
+  DetectionResult process(const PointView& scan, double stamp,
+                          const std::optional<Eigen::Isometry3d>& pose = std::nullopt);
+  /// @brief Same from a panorama already built with this detector's projection.
+  DetectionResult processPanorama(Panorama panorama, double stamp,
+                                  const std::optional<Eigen::Isometry3d>& pose = std::nullopt);
+
+  /// @brief Writes the index snapshot now (no-op in memory or read-only mode).
+  void saveSnapshot();
+  /// @brief Ends the current session and starts a new one; returns its id. Scans of the new
+  /// session are not excluded by the previous session's recent scans.
+  uint32_t startSession();
+
+  std::size_t size() const { return keyframes_.size(); }
+  uint32_t session() const { return session_; }
+  DetectorStatus status() const;
+  const LoopDetectorConfig& config() const { return config_; }
+  /// @brief Keyframe @p id (throws std::out_of_range).
+  const StoredKeyframe& keyframe(uint64_t id) const { return keyframes_.at(id); }
+  /// @brief What shapes the database for this configuration (see KeyframeStore).
+  StoreShape shape() const;
+  std::string extractorName() const;
+
+  /// @brief Pairs query and candidate descriptors (brute force, ratio test, mutual check):
+  /// (query row, candidate row) per pair.
+  static std::vector<std::pair<int, int>> matchDescriptors(const cv::Mat& query,
+                                                           const cv::Mat& candidate,
+                                                           const MatcherConfig& config);
+
+ private:
+  struct Index;
+
+  void openDatabase();
+  void loadIndex();
+  void addToIndex(const StoredKeyframe& keyframe);
+  std::vector<LoopCandidate> retrieve(const Features& features, uint64_t query_id);
+  void verifyCandidates(const Features& features, DetectionResult& result);
+  void log(const std::string& line) const;
+
+  LoopDetectorConfig config_;
+  DetectorLog log_;
+  std::unique_ptr<FeatureExtractor> extractor_;
+  std::shared_ptr<const BowVocabulary> vocabulary_;
+  std::unique_ptr<Index> index_;
+  std::unique_ptr<KeyframeStore> store_;
+  std::unique_ptr<GeometricVerifier> verifier_;
+  std::vector<StoredKeyframe> keyframes_;
+  uint32_t session_ = 1;
+  uint64_t session_start_ = 0;  ///< first keyframe id of the current session
+  uint64_t snapshot_keyframes_ = 0;
+};
+
+/// @brief The keyframe of @p features as the detector stores it.
+StoredKeyframe toStoredKeyframe(uint64_t id, uint32_t session, double stamp,
+                                const std::optional<Eigen::Isometry3d>& pose,
+                                const Features& features);
+
+}  // namespace ilc
