@@ -37,7 +37,8 @@ if(NOT ILC_CORE_ONLY)
   find_package(catkin REQUIRED COMPONENTS
     roscpp nodelet pluginlib rosbag sensor_msgs std_msgs geometry_msgs visualization_msgs
     image_transport cv_bridge tf2_ros tf2_msgs message_generation)
-  add_message_files(FILES LoopClosure.msg LoopClosureArray.msg)
+  add_message_files(FILES LoopClosure.msg LoopClosureArray.msg StageTiming.msg)
+  add_service_files(FILES SaveDatabase.srv ResetSession.srv GetStatus.srv)
   generate_messages(DEPENDENCIES std_msgs geometry_msgs)
   catkin_package(
     INCLUDE_DIRS include

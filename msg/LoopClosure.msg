@@ -1,25 +1,35 @@
 # One verified loop closure: the query scan (the one just processed) closes a loop with an
 # earlier keyframe (the match). Everything a pose-graph backend needs to add the edge.
 
-# stamp: acquisition time of the query scan; frame_id: the sensor frame of the query scan.
+# stamp: acquisition time of the query scan (header.stamp of its PointCloud2); frame_id: the
+# sensor frame of the query scan (header.frame_id of its PointCloud2).
 std_msgs/Header header
 
-# Keyframe ids in the database (0-based, unique across sessions) and the ids of the sessions
-# (runs of the detector on the same database) they were recorded in.
+# Keyframe ids in the database (0-based, unique across sessions; in read-only mode the query's
+# id is the one it would have had, and it is not stored).
 uint64 query_id
 uint64 match_id
+# Ids of the sessions (runs of the detector on the same database, 1-based) the two keyframes
+# were recorded in; they differ for a loop against a previous run.
 uint32 query_session
 uint32 match_session
-# Acquisition time of the matched keyframe's scan.
+# Acquisition time of the matched keyframe's scan (seconds since the epoch, as stored).
 time match_stamp
 
 # Retrieval score of the match (unitless, in [0, 1]; HBST: fraction of query descriptors with a
 # match in the keyframe; bag of words: L1 score).
 float64 score
-# Number of descriptor correspondences between the two scans, and how many of them agree with
-# the estimated transform (inliers, within the verifier's inlier distance).
+# Number of descriptor correspondences between the two scans offered to verification, and how
+# many of them agree with the estimated transform (inliers, within the verifier's inlier
+# distance). Both 0 when verification is off.
 uint32 matches
 uint32 inliers
+# True when the transform was estimated and checked by geometric verification; false when
+# verification is off (the transform is then identity and the covariance a large diagonal).
+bool verified
+# Root-mean-square distance of the inlier 3D point pairs after alignment, metres (0 when not
+# verified).
+float64 rmse
 
 # Pose of the query sensor frame in the match sensor frame (translation in metres, rotation as a
 # unit quaternion): a point p_q in the query frame is p_m = transform * p_q in the match frame.

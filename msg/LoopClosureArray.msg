@@ -1,4 +1,21 @@
-# All loop-closure candidates accepted for one query scan, best first (may be empty).
-# header: stamp and sensor frame of the query scan.
+# The result of one processed scan: the loop closures accepted for it, best first (empty when
+# the scan closes no loop). Published for every processed scan, so that a subscriber also
+# learns which scans were processed and under which keyframe id.
+
+# stamp: acquisition time of the query scan (header.stamp of its PointCloud2); frame_id: the
+# sensor frame of the query scan.
 std_msgs/Header header
+# Keyframe id given to the scan (0-based, unique across sessions) and its session id (1-based).
+uint64 query_id
+uint32 query_session
+# True when the scan was stored as a keyframe (false in read-only mode).
+bool inserted
+# Keypoints extracted from the scan's panorama (count).
+uint32 keypoints
+# Candidates retrieved from the index (count, before verification).
+uint32 candidates
+# Time from the PointCloud2 arriving at the nodelet to this message, milliseconds (queueing,
+# conversion, tf lookup and detection).
+float64 latency_ms
+# The accepted loop closures, most inliers (or best score without verification) first.
 LoopClosure[] closures
