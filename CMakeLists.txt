@@ -241,8 +241,18 @@ add_library(ilc_ros
   src/ros/pointcloud2_conversion.cpp
   src/ros/bag_reader.cpp
   src/ros/bag_writer.cpp
+  # nodelet (issue 7): parameters, queue, timings, drawing, messages
+  src/ros/parameter_conversion.cpp
+  src/ros/nodelet_options.cpp
+  src/ros/timing_window.cpp
+  src/ros/panorama_cache.cpp
+  src/ros/match_image.cpp
+  src/ros/loop_closure_messages.cpp
+  src/ros/loop_markers.cpp
 )
-target_include_directories(ilc_ros SYSTEM PUBLIC ${catkin_INCLUDE_DIRS})
+# Generated message headers (devel/include) as SYSTEM: they are not ours to warn about.
+target_include_directories(ilc_ros SYSTEM PUBLIC ${catkin_INCLUDE_DIRS}
+  ${CATKIN_DEVEL_PREFIX}/include)
 target_link_libraries(ilc_ros PUBLIC ilc_core ilc_io ${catkin_LIBRARIES})
 add_dependencies(ilc_ros ${PROJECT_NAME}_generate_messages_cpp)
 ilc_target_warnings(ilc_ros)
@@ -279,6 +289,13 @@ if(CATKIN_ENABLE_TESTING)
     catkin_add_gtest(test_${name} test/ros/test_${name}.cpp)
     target_link_libraries(test_${name} ilc_ros ilc_test_support ${GTEST_MAIN_LIBRARIES})
     target_include_directories(test_${name} SYSTEM PRIVATE ${catkin_INCLUDE_DIRS})
+    ilc_target_warnings(test_${name})
+  endforeach()
+  # nodelet (issue 7): its parts, without a ROS master.
+  foreach(name parameter_conversion nodelet_options scan_queue timing_window panorama_cache
+               match_image loop_markers loop_closure_messages)
+    catkin_add_gtest(test_${name} test/ros/test_${name}.cpp)
+    target_link_libraries(test_${name} ilc_ros ilc_test_support ${GTEST_MAIN_LIBRARIES})
     ilc_target_warnings(test_${name})
   endforeach()
   catkin_add_gtest(test_ilc_cli test/ros/test_ilc_cli.cpp)
