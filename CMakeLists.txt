@@ -42,7 +42,7 @@ if(NOT ILC_CORE_ONLY)
   generate_messages(DEPENDENCIES std_msgs geometry_msgs)
   catkin_package(
     INCLUDE_DIRS include
-    LIBRARIES ilc_core ilc_io ilc_ros
+    LIBRARIES ilc_core ilc_io ilc_ros ilc_nodelet
     CATKIN_DEPENDS roscpp nodelet pluginlib sensor_msgs std_msgs geometry_msgs visualization_msgs
                    image_transport cv_bridge tf2_ros tf2_msgs message_runtime)
   set(ILC_LIB_DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
@@ -257,6 +257,15 @@ target_link_libraries(ilc_ros PUBLIC ilc_core ilc_io ${catkin_LIBRARIES})
 add_dependencies(ilc_ros ${PROJECT_NAME}_generate_messages_cpp)
 ilc_target_warnings(ilc_ros)
 
+# The nodelet (issue 7): one plugin library (nodelet_plugins.xml names lib/libilc_nodelet) and
+# the standalone node, which loads the same class through nodelet::Loader.
+add_library(ilc_nodelet SHARED src/ros/loop_closure_nodelet.cpp)
+target_link_libraries(ilc_nodelet PUBLIC ilc_ros)
+ilc_target_warnings(ilc_nodelet)
+add_executable(loop_closure_node src/ros/loop_closure_node.cpp)
+target_link_libraries(loop_closure_node ilc_ros)
+ilc_target_warnings(loop_closure_node)
+
 # Command-line program: `ilc <subcommand>`.
 add_executable(ilc
   src/tools/ilc_main.cpp
@@ -326,9 +335,10 @@ if(ILC_BUILD_FUZZERS)
   target_link_libraries(fuzz_pointcloud2 ilc_ros)
 endif()
 
-install(TARGETS ilc_core ilc_io ilc_ros
+install(TARGETS ilc_core ilc_io ilc_ros ilc_nodelet
   ARCHIVE DESTINATION ${ILC_LIB_DESTINATION}
   LIBRARY DESTINATION ${ILC_LIB_DESTINATION})
-install(TARGETS ilc RUNTIME DESTINATION ${ILC_BIN_DESTINATION})
+install(TARGETS ilc loop_closure_node RUNTIME DESTINATION ${ILC_BIN_DESTINATION})
+install(FILES nodelet_plugins.xml DESTINATION share/${PROJECT_NAME})
 install(DIRECTORY include/ DESTINATION include)
 install(DIRECTORY launch config DESTINATION share/${PROJECT_NAME})

@@ -1,0 +1,509 @@
+#include "intensity_loop_closure/ros/loop_closure_nodelet.h"
+
+#include <atomic>
+#include <chrono>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include <cv_bridge/cv_bridge.h>
+#include <image_transport/image_transport.h>
+#include <ros/ros.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <tf2/exceptions.h>
+#include <tf2_ros/buffer.h>
+#include <tf2_ros/transform_listener.h>
+#include <visualization_msgs/MarkerArray.h>
+#include <pluginlib/class_list_macros.hpp>
+
+#include "intensity_loop_closure/GetStatus.h"
+#include "intensity_loop_closure/LoopClosureArray.h"
+#include "intensity_loop_closure/ResetSession.h"
+#include "intensity_loop_closure/SaveDatabase.h"
+#include "intensity_loop_closure/StageTiming.h"
+#include "intensity_loop_closure/core/loop_detector.h"
+#include "intensity_loop_closure/ros/loop_closure_messages.h"
+#include "intensity_loop_closure/ros/loop_markers.h"
+#include "intensity_loop_closure/ros/match_image.h"
+#include "intensity_loop_closure/ros/nodelet_options.h"
+#include "intensity_loop_closure/ros/panorama_cache.h"
+#include "intensity_loop_closure/ros/parameter_conversion.h"
+#include "intensity_loop_closure/ros/pointcloud2_conversion.h"
+#include "intensity_loop_closure/ros/scan_queue.h"
+#include "intensity_loop_closure/ros/timing_window.h"
+
+namespace ilc {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double msSince(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+/// A scan handed from the subscriber callback to the worker.
+struct QueuedScan {
+  sensor_msgs::PointCloud2ConstPtr cloud;
+  Clock::time_point arrival;
+};
+
+/// The stages reported by get_status, in order.
+const char* const kStages[] = {"conversion",   "projection", "extraction", "query",
+                               "verification", "insertion",  "total",      "latency"};
+constexpr std::size_t kStageCount = sizeof(kStages) / sizeof(kStages[0]);
+
+std::string describeCloud(const sensor_msgs::PointCloud2& msg) {
+  std::ostringstream out;
+  out << "PointCloud2 (frame '" << msg.header.frame_id << "', stamp " << msg.header.stamp << ", "
+      << msg.height << "x" << msg.width << ")";
+  return out.str();
+}
+
+}  // namespace
+
+/// Everything the nodelet runs; built in onInit (which fails when this constructor throws).
+class LoopClosureNodelet::Impl {
+ public:
+  Impl(const std::string& name, ros::NodeHandle nh, ros::NodeHandle mt_nh,
+       ros::NodeHandle private_nh);
+  ~Impl();
+  Impl(const Impl&) = delete;
+  Impl& operator=(const Impl&) = delete;
+
+  /// For the NODELET_* logging macros.
+  const std::string& getName() const { return name_; }
+
+ private:
+  void onCloud(const sensor_msgs::PointCloud2ConstPtr& msg);
+  void workerLoop();
+  void processScan(const QueuedScan& scan);
+  void reject(const std::string& cause, const std::string& message);
+  /// A problem with the cloud's size for the configured sensor, or "".
+  std::string sizeProblem(const PointBuffer& points) const;
+  std::optional<Eigen::Isometry3d> lookupPose(const std_msgs::Header& header);
+  void publishMatches(const DetectionResult& result, const std_msgs::Header& header,
+                      const std::vector<cv::Point2f>& match_pixels);
+  void publishMarkers(const ros::Time& stamp, bool force);
+
+  bool onSave(intensity_loop_closure::SaveDatabase::Request& req,
+              intensity_loop_closure::SaveDatabase::Response& res);
+  bool onReset(intensity_loop_closure::ResetSession::Request& req,
+               intensity_loop_closure::ResetSession::Response& res);
+  bool onStatus(intensity_loop_closure::GetStatus::Request& req,
+                intensity_loop_closure::GetStatus::Response& res);
+
+  std::string name_;
+  NodeletSettings settings_;
+  std::string extractor_name_, index_name_;
+
+  // The detector is not thread-safe: the worker and the services take detector_mutex_.
+  std::mutex detector_mutex_;
+  std::unique_ptr<LoopDetector> detector_;
+
+  ScanQueue<QueuedScan> queue_;
+  std::thread worker_;
+
+  ros::Subscriber cloud_sub_;
+  ros::Publisher closures_pub_, markers_pub_;
+  std::unique_ptr<image_transport::ImageTransport> image_transport_;
+  image_transport::Publisher panorama_pub_, matches_pub_;
+  ros::ServiceServer save_srv_, reset_srv_, status_srv_;
+  std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
+  std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
+
+  // Worker-thread state.
+  PanoramaCache panorama_cache_;
+  std::vector<MarkerKeyframe> marker_keyframes_;
+  std::vector<std::pair<uint64_t, uint64_t>> loop_edges_;
+  Clock::time_point last_markers_{};
+  bool tf_failing_ = false;
+
+  // Counters and timings, read by get_status (stats_mutex_).
+  std::atomic<uint64_t> received_{0};
+  mutable std::mutex stats_mutex_;
+  uint64_t processed_ = 0, rejected_ = 0, errors_ = 0, loop_closures_ = 0;
+  std::map<std::string, uint64_t> rejected_by_cause_;
+  std::string last_rejection_;
+  DetectorStatus detector_status_;
+  std::vector<TimingWindow> timings_;
+};
+
+LoopClosureNodelet::Impl::Impl(const std::string& name, ros::NodeHandle nh, ros::NodeHandle mt_nh,
+                               ros::NodeHandle private_nh)
+    : name_(name),
+      settings_([&] {
+        // The whole private namespace, as YAML: the same reader and checks as the YAML files.
+        XmlRpc::XmlRpcValue params;
+        if (!ros::param::get(private_nh.getNamespace(), params)) {
+          params = XmlRpc::XmlRpcValue();
+        }
+        const YAML::Node node = params.getType() == XmlRpc::XmlRpcValue::TypeInvalid
+                                    ? YAML::Node(YAML::NodeType::Map)
+                                    : toYaml(params);
+        return nodeletSettingsFromYaml(node, "parameter namespace " + private_nh.getNamespace());
+      }()),
+      queue_(static_cast<std::size_t>(settings_.options.queue_size)),
+      panorama_cache_(
+          settings_.options.publish_matches
+              ? static_cast<std::size_t>(settings_.options.match_image_cache_mb * 1024.0 * 1024.0)
+              : 0),
+      timings_(kStageCount,
+               TimingWindow(static_cast<std::size_t>(settings_.options.status_window))) {
+  const NodeletOptions& o = settings_.options;
+  const LoopDetectorConfig& dc = settings_.detector.detector;
+  detector_ = std::make_unique<LoopDetector>(
+      dc, [this](const std::string& line) { NODELET_INFO("%s", line.c_str()); });
+  extractor_name_ = detector_->extractorName();
+  index_name_ = toString(dc.index);
+  detector_status_ = detector_->status();
+  for (std::size_t id = 0; id < detector_->size(); ++id) {
+    const StoredKeyframe& k = detector_->keyframe(id);
+    MarkerKeyframe m;
+    m.session = k.session;
+    if (k.pose) m.position = k.pose->translation();
+    marker_keyframes_.push_back(m);
+  }
+
+  closures_pub_ = nh.advertise<intensity_loop_closure::LoopClosureArray>("loop_closures", 10);
+  markers_pub_ = nh.advertise<visualization_msgs::MarkerArray>("loop_markers", 1);
+  image_transport_ = std::make_unique<image_transport::ImageTransport>(nh);
+  panorama_pub_ = image_transport_->advertise("panorama", 1);
+  matches_pub_ = image_transport_->advertise("matches", 1);
+  if (!o.fixed_frame.empty()) {
+    tf_buffer_ = std::make_unique<tf2_ros::Buffer>();
+    tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, nh);
+  }
+  // Services on the multi-threaded queue: a call waiting for the detector never holds up the
+  // subscriber callback.
+  save_srv_ = mt_nh.advertiseService("save_database", &Impl::onSave, this);
+  reset_srv_ = mt_nh.advertiseService("reset_session", &Impl::onReset, this);
+  status_srv_ = mt_nh.advertiseService("get_status", &Impl::onStatus, this);
+
+  worker_ = std::thread(&Impl::workerLoop, this);
+  // process_all: no drops in the transport either (0 = unbounded); the callback only queues.
+  const uint32_t transport_queue =
+      o.queue_policy == QueuePolicy::kProcessAll ? 0U : static_cast<uint32_t>(o.queue_size);
+  cloud_sub_ = nh.subscribe("points", transport_queue, &Impl::onCloud, this,
+                            ros::TransportHints().tcpNoDelay());
+
+  const std::string db = dc.database_dir.empty() ? "in memory" : "'" + dc.database_dir + "'";
+  NODELET_INFO(
+      "loop closure on %s: sensor %s, %s + %s, database %s (%zu keyframes, session %u), queue "
+      "%d (%s), fixed frame '%s'",
+      cloud_sub_.getTopic().c_str(), settings_.detector.preset.name.c_str(),
+      extractor_name_.c_str(), index_name_.c_str(), db.c_str(), detector_->size(),
+      detector_->session(), o.queue_size, toString(o.queue_policy).c_str(), o.fixed_frame.c_str());
+  if (o.fixed_frame.empty() && o.publish_markers) {
+    NODELET_INFO("fixed_frame is not set: keyframes get no pose and loop_markers is not published");
+  }
+}
+
+LoopClosureNodelet::Impl::~Impl() {
+  cloud_sub_.shutdown();
+  queue_.close();
+  if (worker_.joinable()) worker_.join();
+  std::lock_guard<std::mutex> lock(detector_mutex_);
+  detector_.reset();  // writes the index snapshot of a read-write database
+}
+
+void LoopClosureNodelet::Impl::onCloud(const sensor_msgs::PointCloud2ConstPtr& msg) {
+  received_.fetch_add(1);
+  const std::size_t dropped = queue_.push(QueuedScan{msg, Clock::now()});
+  if (dropped > 0 && settings_.options.queue_policy == QueuePolicy::kProcessAll) {
+    NODELET_WARN_THROTTLE(5.0,
+                          "queue_policy process_all: the queue of %zu scans is full, the oldest "
+                          "was dropped (%lu skipped so far); raise queue_size",
+                          queue_.capacity(), static_cast<unsigned long>(queue_.dropped()));
+  }
+}
+
+void LoopClosureNodelet::Impl::workerLoop() {
+  QueuedScan scan;
+  while (queue_.pop(scan)) {
+    try {
+      processScan(scan);
+    } catch (const std::exception& e) {
+      uint64_t errors = 0;
+      {
+        std::lock_guard<std::mutex> lock(stats_mutex_);
+        errors = ++errors_;
+      }
+      NODELET_ERROR_THROTTLE(5.0, "processing %s failed: %s (%lu failures so far)",
+                             describeCloud(*scan.cloud).c_str(), e.what(),
+                             static_cast<unsigned long>(errors));
+    }
+    scan.cloud.reset();
+  }
+}
+
+void LoopClosureNodelet::Impl::reject(const std::string& cause, const std::string& message) {
+  uint64_t count = 0;
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    count = ++rejected_;
+    ++rejected_by_cause_[cause];
+    last_rejection_ = message;
+  }
+  NODELET_WARN_THROTTLE(5.0, "rejected %s (%lu rejected so far; the node keeps running)",
+                        message.c_str(), static_cast<unsigned long>(count));
+}
+
+std::string LoopClosureNodelet::Impl::sizeProblem(const PointBuffer& points) const {
+  // An organised cloud keeps its own layout on the organised path; a layout other than the
+  // configured sensor's would put panoramas of another size into the database.
+  const ProjectionConfig& p = settings_.detector.detector.projection;
+  const bool organised_path =
+      p.mode == ProjectionMode::kOrganised ||
+      (p.mode == ProjectionMode::kAuto && points.height > 1 &&
+       static_cast<std::size_t>(points.height) * points.width == points.size());
+  if (!organised_path || points.height <= 1) return "";
+  if (static_cast<int>(points.height) == p.height && static_cast<int>(points.width) == p.width) {
+    return "";
+  }
+  std::ostringstream out;
+  out << "the organised cloud is " << points.height << "x" << points.width << " but sensor '"
+      << settings_.detector.preset.name << "' makes " << p.height << "x" << p.width
+      << " panoramas (set `sensor` or `projection.height`/`width`)";
+  return out.str();
+}
+
+std::optional<Eigen::Isometry3d> LoopClosureNodelet::Impl::lookupPose(
+    const std_msgs::Header& header) {
+  const NodeletOptions& o = settings_.options;
+  if (!tf_buffer_) return std::nullopt;
+  try {
+    const geometry_msgs::TransformStamped t = tf_buffer_->lookupTransform(
+        o.fixed_frame, header.frame_id, header.stamp, ros::Duration(o.tf_timeout));
+    if (tf_failing_) {
+      NODELET_INFO("tf: the pose of '%s' in '%s' is available again", header.frame_id.c_str(),
+                   o.fixed_frame.c_str());
+      tf_failing_ = false;
+    }
+    return fromTransformMsg(t.transform);
+  } catch (const tf2::TransformException& e) {
+    if (!tf_failing_) {
+      NODELET_WARN(
+          "tf: no pose of '%s' in fixed_frame '%s' at %.3f (%s); keyframes get no pose and "
+          "loop_markers are skipped until it is available",
+          header.frame_id.c_str(), o.fixed_frame.c_str(), header.stamp.toSec(), e.what());
+      tf_failing_ = true;
+    }
+    return std::nullopt;
+  }
+}
+
+void LoopClosureNodelet::Impl::processScan(const QueuedScan& scan) {
+  const sensor_msgs::PointCloud2& msg = *scan.cloud;
+  const NodeletOptions& o = settings_.options;
+  const Clock::time_point start = Clock::now();
+  PointBuffer points;
+  try {
+    points = fromPointCloud2(msg, settings_.detector.preset.cloud);
+  } catch (const CloudError& e) {
+    reject(toString(e.code()), describeCloud(msg) + ": " + e.what());
+    return;
+  }
+  const std::string size_problem = sizeProblem(points);
+  if (!size_problem.empty()) {
+    reject("wrong_size", describeCloud(msg) + ": " + size_problem);
+    return;
+  }
+  const double conversion_ms = msSince(start);
+  const std::optional<Eigen::Isometry3d> pose = lookupPose(msg.header);
+
+  DetectionResult result;
+  std::vector<cv::Point2f> match_pixels;
+  DetectorStatus status;
+  {
+    std::lock_guard<std::mutex> lock(detector_mutex_);
+    try {
+      result = detector_->process(points.view(), msg.header.stamp.toSec(), pose);
+    } catch (const std::invalid_argument& e) {
+      reject("projection", describeCloud(msg) + ": " + e.what());
+      return;
+    }
+    if (!result.loop_closures.empty() && o.publish_matches) {
+      match_pixels = detector_->keyframe(result.loop_closures.front().match_id).pixels;
+    }
+    status = detector_->status();
+  }
+
+  if (result.inserted) {
+    if (marker_keyframes_.size() <= result.keyframe_id) {
+      marker_keyframes_.resize(result.keyframe_id + 1);
+    }
+    MarkerKeyframe& k = marker_keyframes_[result.keyframe_id];
+    k.session = result.session;
+    if (pose) k.position = pose->translation();
+    for (const LoopClosure& c : result.loop_closures)
+      loop_edges_.emplace_back(c.query_id, c.match_id);
+  }
+
+  const double latency_ms = msSince(scan.arrival);
+  closures_pub_.publish(
+      toLoopClosureArrayMsg(result, msg.header, extractor_name_, index_name_, latency_ms));
+
+  if (o.publish_panorama && panorama_pub_.getNumSubscribers() > 0) {
+    panorama_pub_.publish(
+        cv_bridge::CvImage(msg.header, "mono8", result.panorama.intensity).toImageMsg());
+  }
+  if (o.publish_matches) {
+    if (!result.loop_closures.empty() && matches_pub_.getNumSubscribers() > 0) {
+      publishMatches(result, msg.header, match_pixels);
+    }
+    if (result.inserted) panorama_cache_.put(result.keyframe_id, result.panorama.intensity);
+  }
+  if (o.publish_markers && pose) publishMarkers(msg.header.stamp, !result.loop_closures.empty());
+
+  std::lock_guard<std::mutex> lock(stats_mutex_);
+  ++processed_;
+  loop_closures_ += result.loop_closures.size();
+  detector_status_ = status;
+  const StageTimings& t = result.timings;
+  const double values[kStageCount] = {conversion_ms, t.projection_ms,   t.extraction_ms,
+                                      t.query_ms,    t.verification_ms, t.insertion_ms,
+                                      t.total_ms,    latency_ms};
+  for (std::size_t i = 0; i < kStageCount; ++i) timings_[i].add(values[i]);
+}
+
+void LoopClosureNodelet::Impl::publishMatches(const DetectionResult& result,
+                                              const std_msgs::Header& header,
+                                              const std::vector<cv::Point2f>& match_pixels) {
+  const LoopClosure& best = result.loop_closures.front();
+  MatchImageInput in;
+  in.query = result.panorama.intensity;
+  in.query_pixels.reserve(result.features.keypoints.size());
+  for (const Keypoint& k : result.features.keypoints) in.query_pixels.push_back(k.pixel);
+  in.match = panorama_cache_.get(best.match_id);
+  if (!in.match.empty() && in.match.cols != in.query.cols) in.match = cv::Mat();
+  in.match_pixels = match_pixels;
+  in.pairs = best.inlier_pairs;
+  std::ostringstream caption;
+  caption.precision(3);
+  caption << "query " << best.query_id << " (session " << best.query_session << ")  <->  match "
+          << best.match_id << " (session " << best.match_session << ")   score " << best.score
+          << "   inliers " << best.inliers << "/" << best.matches;
+  in.caption = caption.str();
+  matches_pub_.publish(cv_bridge::CvImage(header, "bgr8", drawLoopMatches(in)).toImageMsg());
+}
+
+void LoopClosureNodelet::Impl::publishMarkers(const ros::Time& stamp, bool force) {
+  if (markers_pub_.getNumSubscribers() == 0) return;
+  const Clock::time_point now = Clock::now();
+  const double since = std::chrono::duration<double>(now - last_markers_).count();
+  if (!force && since < settings_.options.marker_period) return;
+  last_markers_ = now;
+  markers_pub_.publish(
+      buildLoopMarkers(marker_keyframes_, loop_edges_, settings_.options.fixed_frame, stamp));
+}
+
+bool LoopClosureNodelet::Impl::onSave(intensity_loop_closure::SaveDatabase::Request&,
+                                      intensity_loop_closure::SaveDatabase::Response& res) {
+  const LoopDetectorConfig& dc = settings_.detector.detector;
+  res.database_dir = dc.database_dir;
+  try {
+    std::lock_guard<std::mutex> lock(detector_mutex_);
+    if (dc.database_dir.empty()) {
+      res.success = false;
+      res.message = "the database is in memory (database_dir is \"\"): nothing to save";
+    } else if (dc.read_only) {
+      res.success = false;
+      res.message = "the database is read-only: nothing to save";
+    } else {
+      detector_->saveSnapshot();
+      res.success = true;
+      res.message = "index snapshot written to " + dc.database_dir;
+    }
+    const DetectorStatus s = detector_->status();
+    res.keyframes = s.keyframes;
+    res.snapshot_keyframes = s.snapshot_keyframes;
+  } catch (const std::exception& e) {
+    res.success = false;
+    res.message = std::string("saving failed: ") + e.what();
+  }
+  if (res.success) {
+    NODELET_INFO("save_database: %s (%lu keyframes)", res.message.c_str(),
+                 static_cast<unsigned long>(res.keyframes));
+  } else {
+    NODELET_WARN("save_database: %s", res.message.c_str());
+  }
+  return true;
+}
+
+bool LoopClosureNodelet::Impl::onReset(intensity_loop_closure::ResetSession::Request&,
+                                       intensity_loop_closure::ResetSession::Response& res) {
+  try {
+    std::lock_guard<std::mutex> lock(detector_mutex_);
+    res.previous_session = detector_->session();
+    res.session = detector_->startSession();
+    res.success = true;
+    res.message = "session " + std::to_string(res.previous_session) + " ended, session " +
+                  std::to_string(res.session) + " started";
+    const DetectorStatus s = detector_->status();
+    std::lock_guard<std::mutex> stats_lock(stats_mutex_);
+    detector_status_ = s;
+  } catch (const std::exception& e) {
+    res.success = false;
+    res.message = std::string("starting a session failed: ") + e.what();
+  }
+  NODELET_INFO("reset_session: %s", res.message.c_str());
+  return true;
+}
+
+bool LoopClosureNodelet::Impl::onStatus(intensity_loop_closure::GetStatus::Request&,
+                                        intensity_loop_closure::GetStatus::Response& res) {
+  const LoopDetectorConfig& dc = settings_.detector.detector;
+  res.received = received_.load();
+  res.skipped = queue_.dropped();
+  res.queued = static_cast<uint32_t>(queue_.size());
+  res.database_dir = dc.database_dir;
+  res.extractor = extractor_name_;
+  res.index = index_name_;
+  std::lock_guard<std::mutex> lock(stats_mutex_);
+  res.processed = processed_;
+  res.rejected = rejected_;
+  for (const auto& [cause, count] : rejected_by_cause_) {
+    res.rejected_causes.push_back(cause);
+    res.rejected_counts.push_back(count);
+  }
+  res.last_rejection = last_rejection_;
+  res.errors = errors_;
+  res.keyframes = detector_status_.keyframes;
+  res.loop_closures = loop_closures_;
+  res.session = detector_status_.session;
+  res.index_entries = detector_status_.index_entries;
+  res.snapshot_keyframes = detector_status_.snapshot_keyframes;
+  res.timing_samples = static_cast<uint32_t>(timings_.front().size());
+  for (std::size_t i = 0; i < kStageCount; ++i) {
+    intensity_loop_closure::StageTiming t;
+    t.stage = kStages[i];
+    t.median_ms = timings_[i].median();
+    t.p95_ms = timings_[i].percentile(0.95);
+    t.max_ms = timings_[i].max();
+    res.timings.push_back(t);
+  }
+  return true;
+}
+
+LoopClosureNodelet::LoopClosureNodelet() = default;
+LoopClosureNodelet::~LoopClosureNodelet() = default;
+
+void LoopClosureNodelet::onInit() {
+  try {
+    impl_ = std::make_unique<Impl>(getName(), getNodeHandle(), getMTNodeHandle(),
+                                   getPrivateNodeHandle());
+  } catch (const std::exception& e) {
+    NODELET_FATAL("%s cannot start: %s", getName().c_str(), e.what());
+    // Loading fails: the manager reports it and keeps running; the standalone node exits.
+    throw;
+  }
+}
+
+}  // namespace ilc
+
+PLUGINLIB_EXPORT_CLASS(ilc::LoopClosureNodelet, nodelet::Nodelet)
