@@ -26,6 +26,8 @@
 
 namespace ilc {
 
+class PanoramaBuilder;
+
 /// @brief Which place-recognition index retrieves the candidates.
 enum class IndexType {
   kHbst,  ///< Hamming-distance binary search tree (binary descriptors only)
@@ -38,14 +40,17 @@ std::string toString(IndexType type);
 struct MatcherConfig {
   /// A pair is kept when the nearest neighbour is closer than this fraction of the second
   /// nearest (Lowe's ratio test); 1 = off.
-  double ratio = 0.85;
+  /// Measured on a KITTI scan seen from poses 1-3 m and up to 180 degrees away
+  /// (test_loop_detector): 0.95 with max_hamming 64 and no mutual check gives 18-89 inliers and
+  /// recovers every pose within 0.16 m; 0.85 with a mutual check loses the 2-3 m cases.
+  double ratio = 0.95;
   /// Binary descriptors: at most this many differing bits (ORB 256 bits, BRISK 512 bits).
-  int max_hamming = 80;
+  int max_hamming = 64;
   /// Float descriptors: at most this Euclidean distance (SURF and learned descriptors are unit
   /// length, so distances lie in 0..2).
   double max_l2 = 0.7;
   /// Keep only pairs that are each other's nearest neighbour.
-  bool mutual = true;
+  bool mutual = false;
 };
 
 /// @brief Everything that configures a detector.
@@ -95,11 +100,11 @@ struct StageTimings {
 /// @brief One retrieved candidate and what verification made of it.
 struct LoopCandidate {
   uint64_t match_id = 0;
-  double score = 0.0;   ///< retrieval score, 0..1
-  int matches = 0;      ///< descriptor pairs offered to verification (0 when off)
-  int inliers = 0;      ///< 0 when verification is off or failed
+  double score = 0.0;  ///< retrieval score, 0..1
+  int matches = 0;     ///< descriptor pairs offered to verification (0 when off)
+  int inliers = 0;     ///< 0 when verification is off or failed
   bool accepted = false;
-  std::string reason;   ///< why verification rejected it ("" when accepted)
+  std::string reason;  ///< why verification rejected it ("" when accepted)
 };
 
 /// @brief An accepted loop closure, ready for a pose-graph backend.
@@ -129,10 +134,10 @@ struct LoopClosure {
 struct DetectionResult {
   uint64_t keyframe_id = 0;  ///< id given to the scan (in read-only mode: not stored)
   uint32_t session = 0;
-  bool inserted = false;     ///< committed to the database (false in read-only mode)
+  bool inserted = false;  ///< committed to the database (false in read-only mode)
   std::size_t keypoints = 0;
-  std::vector<LoopCandidate> candidates;  ///< retrieved, best retrieval score first
-  std::vector<LoopClosure> loop_closures; ///< accepted, most inliers (or best score) first
+  std::vector<LoopCandidate> candidates;   ///< retrieved, best retrieval score first
+  std::vector<LoopClosure> loop_closures;  ///< accepted, most inliers (or best score) first
   StageTimings timings;
   Panorama panorama;  ///< of the query scan (for display)
   Features features;  ///< of the query scan
@@ -142,7 +147,7 @@ struct DetectionResult {
 struct DetectorStatus {
   std::size_t keyframes = 0;
   uint32_t session = 0;
-  std::size_t index_entries = 0;  ///< descriptors (HBST) or postings (BoW)
+  std::size_t index_entries = 0;    ///< descriptors (HBST) or postings (BoW)
   uint64_t snapshot_keyframes = 0;  ///< keyframes covered by the last snapshot written or loaded
 };
 
@@ -190,6 +195,11 @@ class LoopDetector {
   DetectionResult processPanorama(Panorama panorama, double stamp,
                                   const std::optional<Eigen::Isometry3d>& pose = std::nullopt);
 
+  /// @brief Scores and verifies one scan against keyframe @p match_id only, without inserting it
+  /// (for `ilc match` and diagnostics): one candidate, verified whatever its score and whether
+  /// or not verification is configured. Throws std::out_of_range for an unknown keyframe.
+  DetectionResult compare(const PointView& scan, double stamp, uint64_t match_id);
+
   /// @brief Writes the index snapshot now (no-op in memory or read-only mode).
   void saveSnapshot();
   /// @brief Ends the current session and starts a new one; returns its id. Scans of the new
@@ -220,10 +230,13 @@ class LoopDetector {
   void addToIndex(const StoredKeyframe& keyframe);
   std::vector<LoopCandidate> retrieve(const Features& features, uint64_t query_id);
   void verifyCandidates(const Features& features, DetectionResult& result);
+  bool verifyCandidate(const Features& features, const DetectionResult& result, LoopCandidate& c,
+                       LoopClosure& closure) const;
   void log(const std::string& line) const;
 
   LoopDetectorConfig config_;
   DetectorLog log_;
+  std::unique_ptr<PanoramaBuilder> builder_;
   std::unique_ptr<FeatureExtractor> extractor_;
   std::shared_ptr<const BowVocabulary> vocabulary_;
   std::unique_ptr<Index> index_;
@@ -239,5 +252,28 @@ class LoopDetector {
 StoredKeyframe toStoredKeyframe(uint64_t id, uint32_t session, double stamp,
                                 const std::optional<Eigen::Isometry3d>& pose,
                                 const Features& features);
+
+/// @brief What a database directory holds and, when verified, what is wrong with it.
+struct DatabaseReport {
+  std::string directory;
+  StoreShape shape;  ///< what the database was made with
+  std::vector<SessionSummary> sessions;
+  std::size_t keyframes = 0;
+  std::size_t descriptors = 0;     ///< counted when verifying
+  std::size_t database_bytes = 0;  ///< keyframes.sqlite and its write-ahead log
+  bool snapshot_present = false;
+  std::size_t snapshot_bytes = 0;
+  uint64_t snapshot_keyframes = 0;    ///< keyframes the snapshot covers
+  std::string index;                  ///< one line on the snapshot's index
+  bool index_checked = false;         ///< the snapshot was compared with a rebuild
+  std::vector<std::string> problems;  ///< empty when everything checked is consistent
+};
+
+/// @brief Reads the database in @p directory (read-only). With @p verify: SQLite's integrity
+/// check, every keyframe's checksum, id continuity, and the index snapshot compared byte for
+/// byte with the index rebuilt from the keyframes it covers (BoW needs @p vocabulary_path).
+/// Throws StoreError when the directory holds no readable database.
+DatabaseReport inspectDatabase(const std::string& directory, bool verify,
+                               const std::string& vocabulary_path = "");
 
 }  // namespace ilc

@@ -50,8 +50,10 @@ struct DetectorSettings {
 };
 /// @brief Reads @p node (a map with the keys of config/loop_closure.yaml, all optional) over the
 /// defaults; @p what names the source in errors. Throws ConfigError naming the key, its value
-/// and the allowed values (also for values LoopDetectorConfig::validate() rejects).
-DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::string& what);
+/// and the allowed values (also for values LoopDetectorConfig::validate() rejects). Relative
+/// paths (sensor file, vocabulary, model) are taken relative to @p base_dir when it is given.
+DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::string& what,
+                                          const std::string& base_dir = "");
 /// @brief Same from a file ("" = the package's config/loop_closure.yaml).
 DetectorSettings loadDetectorSettings(const std::string& path);
 
