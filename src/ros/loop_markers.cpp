@@ -9,7 +9,8 @@ std_msgs::ColorRGBA sessionColour(uint32_t session) {
   // Distinct hues for the first sessions, then repeating.
   static const float kColours[][3] = {{0.2f, 0.6f, 1.0f}, {1.0f, 0.6f, 0.1f}, {0.3f, 0.9f, 0.3f},
                                       {0.9f, 0.3f, 0.9f}, {0.9f, 0.9f, 0.2f}, {0.3f, 0.9f, 0.9f}};
-  const auto& c = kColours[session % (sizeof(kColours) / sizeof(kColours[0]))];
+  constexpr uint32_t kCount = sizeof(kColours) / sizeof(kColours[0]);
+  const auto& c = kColours[(session + kCount - 1) % kCount];  // session 1: the first colour
   std_msgs::ColorRGBA colour;
   colour.r = c[0];
   colour.g = c[1];
