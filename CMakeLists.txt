@@ -291,6 +291,11 @@ if(ILC_BUILD_BENCHMARKS)
   add_executable(study_simulator benchmark/study_simulator.cpp)
   target_link_libraries(study_simulator ilc_ros ilc_test_support)
   ilc_target_warnings(study_simulator)
+  # nodelet (issue 7): publish -> LoopClosureArray latency at 10 Hz (scripts/measure_latency.sh).
+  add_executable(nodelet_latency benchmark/nodelet_latency.cpp)
+  target_link_libraries(nodelet_latency ilc_ros)
+  add_dependencies(nodelet_latency ilc_nodelet)
+  ilc_target_warnings(nodelet_latency)
 endif()
 
 if(CATKIN_ENABLE_TESTING)
@@ -309,6 +314,13 @@ if(CATKIN_ENABLE_TESTING)
     target_link_libraries(test_${name} ilc_ros ilc_test_support ${GTEST_MAIN_LIBRARIES})
     ilc_target_warnings(test_${name})
   endforeach()
+  # Every class of nodelet_plugins.xml loads through pluginlib (package.xml's export).
+  catkin_add_gtest(test_nodelet_plugins test/ros/test_nodelet_plugins.cpp)
+  target_link_libraries(test_nodelet_plugins ilc_test_support ${catkin_LIBRARIES}
+    ${GTEST_MAIN_LIBRARIES})
+  target_include_directories(test_nodelet_plugins SYSTEM PRIVATE ${catkin_INCLUDE_DIRS})
+  add_dependencies(test_nodelet_plugins ilc_nodelet)
+  ilc_target_warnings(test_nodelet_plugins)
   catkin_add_gtest(test_ilc_cli test/ros/test_ilc_cli.cpp)
   target_link_libraries(test_ilc_cli ilc_test_support nlohmann_json::nlohmann_json
     ${GTEST_MAIN_LIBRARIES})
@@ -328,6 +340,36 @@ if(CATKIN_ENABLE_TESTING)
   target_compile_definitions(test_simulate_cli PRIVATE ILC_BINARY="$<TARGET_FILE:ilc>")
   add_dependencies(test_simulate_cli ilc)
   ilc_target_warnings(test_simulate_cli)
+
+  # nodelet (issue 7): rostests of the nodelet in a manager and of the standalone node, fed by
+  # `rosbag play` (real bags, and simulated revisits written at test time).
+  add_library(ilc_rostest_support STATIC
+    test/rostest/rostest_support.cpp
+    test/rostest/revisit_bags.cpp
+    test/rostest/revisit_checks.cpp)
+  target_include_directories(ilc_rostest_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/test/rostest)
+  target_include_directories(ilc_rostest_support SYSTEM PUBLIC ${GTEST_INCLUDE_DIRS})
+  target_link_libraries(ilc_rostest_support PUBLIC ilc_ros ilc_test_support)
+  target_compile_definitions(ilc_rostest_support PRIVATE
+    ILC_DEVEL_BIN_DIR="${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION}")
+  ilc_target_warnings(ilc_rostest_support)
+  foreach(name real_bags revisit malformed persistence rviz)
+    add_rostest_gtest(test_${name} test/rostest/${name}.test test/rostest/test_${name}.cpp)
+    target_link_libraries(test_${name} ilc_rostest_support)
+    add_dependencies(test_${name} ilc_nodelet loop_closure_node)
+    ilc_target_warnings(test_${name})
+  endforeach()
+  add_executable(make_revisit_bags test/rostest/make_revisit_bags.cpp)
+  target_link_libraries(make_revisit_bags ilc_rostest_support)
+  ilc_target_warnings(make_revisit_bags)
+
+  # Every launch file parses and names existing packages, nodes and files.
+  find_package(roslaunch REQUIRED)
+  roslaunch_add_file_check(launch/loop_closure.launch)
+  roslaunch_add_file_check(launch/loop_closure.launch standalone:=true)
+  roslaunch_add_file_check(launch/ouster.launch)
+  roslaunch_add_file_check(launch/velodyne.launch)
+  roslaunch_add_file_check(launch/bag_playback.launch bag:=/tmp/recording.bag)
 endif()
 
 if(ILC_BUILD_FUZZERS)

@@ -33,6 +33,8 @@
   <depend>yaml-cpp</depend>
 
   <test_depend>rostest</test_depend>
+  <test_depend>roslaunch</test_depend>
+  <test_depend>rosgraph_msgs</test_depend>
   <test_depend>gtest</test_depend>
 
   <export>

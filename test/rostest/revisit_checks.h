@@ -1,0 +1,58 @@
+#pragma once
+/// @file revisit_checks.h
+/// @brief Checks of loop closures against the simulator's ground truth, shared by the revisit,
+/// persistence and rviz tests.
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "intensity_loop_closure/LoopClosure.h"
+
+namespace ilc {
+namespace test {
+
+/// @brief The ground truth of the processed scans, by keyframe id.
+struct KeyframeTruth {
+  std::vector<double> stamps;
+  std::vector<Eigen::Isometry3d> poses;
+};
+
+/// @brief Tolerances of a loop closure against the ground truth.
+struct ClosureTolerance {
+  double translation = 0.3;  ///< metres
+  double rotation_deg = 2.0;
+  /// Match id within this many ids of the keyframe nearest to the query (keyframes are about
+  /// 1 m apart in the revisit bags).
+  std::size_t id_slack = 2;
+};
+/// @brief For the best closure of a scan (the first: most inliers).
+inline ClosureTolerance bestClosureTolerance() { return {}; }
+/// @brief For the other accepted candidates of a scan: a keyframe a few metres from the
+/// nearest one, with the transform still within the verifier's inlier distance.
+inline ClosureTolerance otherClosureTolerance() { return {0.5, 3.0, 5}; }
+
+/// @brief Checks one closure (with gtest EXPECTs): stamps of both keyframes, verified, inliers,
+/// match id near the keyframe nearest to the query (among ids up to @p last_candidate), and the
+/// transform against the ground truth. Returns the translation error (metres).
+double checkClosure(const intensity_loop_closure::LoopClosure& c, const KeyframeTruth& truth,
+                    std::size_t last_candidate, const ClosureTolerance& tolerance);
+
+/// @brief checkClosure for every closure of one scan: the first with bestClosureTolerance(), the
+/// others with otherClosureTolerance(). Returns the best closure's translation error.
+template <typename Closures>
+double checkClosures(const Closures& closures, const KeyframeTruth& truth,
+                     std::size_t last_candidate) {
+  double best = 0.0;
+  for (std::size_t i = 0; i < closures.size(); ++i) {
+    const double e = checkClosure(closures[i], truth, last_candidate,
+                                  i == 0 ? bestClosureTolerance() : otherClosureTolerance());
+    if (i == 0) best = e;
+  }
+  return best;
+}
+
+}  // namespace test
+}  // namespace ilc

@@ -1,0 +1,203 @@
+// The database across runs of the standalone node, and start-up failures: a first run stores
+// one pass of a street and save_database writes the index snapshot; a second run on the same
+// database_dir is session 2 and closes loops against session 1's keyframes. Invalid parameters
+// and a database made with another extractor make the node (and a nodelet loaded into a manager)
+// fail to start, with a message naming the parameter, its value and the allowed values.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include <nodelet/NodeletList.h>
+#include <ros/ros.h>
+#include <rosgraph_msgs/Log.h>
+
+#include "intensity_loop_closure/GetStatus.h"
+#include "intensity_loop_closure/LoopClosureArray.h"
+#include "intensity_loop_closure/ResetSession.h"
+#include "intensity_loop_closure/SaveDatabase.h"
+#include "revisit_bags.h"
+#include "revisit_checks.h"
+#include "rostest_support.h"
+
+namespace ilc {
+namespace test {
+namespace {
+
+// The node's topics and services are in its namespace (here the root), like a nodelet's.
+const std::string kNode = "/persist";
+
+std::vector<std::string> nodeCommand(const std::string& name,
+                                     const std::vector<std::string>& params) {
+  std::vector<std::string> argv = {develBinDir() + "/loop_closure_node",
+                                   "__name:=" + name.substr(1), "points:=/points"};
+  for (const auto& p : params) argv.push_back("_" + p);
+  return argv;
+}
+
+intensity_loop_closure::GetStatus::Response status() {
+  intensity_loop_closure::GetStatus s;
+  EXPECT_TRUE(callService("/get_status", s));
+  return s.response;
+}
+
+TEST(Persistence, SaveThenRestartFindsLoopsAgainstThePreviousSession) {
+  const std::string dir = makeTempDir("persist");
+  const std::string db = dir + "/db";
+  const RevisitBags bags = writeRevisitBags(dir);
+  const std::size_t n1 = bags.first.stamps.size(), n2 = bags.second.stamps.size();
+  const std::vector<std::string> params = {"database_dir:=" + db, "queue_policy:=process_all",
+                                           "exclusion_window:=20"};
+  const std::string remap = bags.topic + ":=/points";
+  ros::NodeHandle nh;
+  {
+    ChildProcess node(nodeCommand(kNode, params), dir + "/run1.log");
+    ASSERT_TRUE(waitForSubscriber("/points", kNode, 60.0)) << node.output();
+    ASSERT_TRUE(playBag(bags.first.path, {remap}));
+    ASSERT_TRUE(spinUntil([&] { return status().processed == n1; }, 60.0)) << node.output();
+    EXPECT_EQ(status().session, 1U);
+    intensity_loop_closure::SaveDatabase save;
+    ASSERT_TRUE(callService("/save_database", save));
+    EXPECT_TRUE(save.response.success) << save.response.message;
+    EXPECT_EQ(save.response.database_dir, db);
+    EXPECT_EQ(save.response.keyframes, n1);
+    EXPECT_EQ(save.response.snapshot_keyframes, n1);
+    EXPECT_TRUE(std::filesystem::exists(db + "/index.snapshot"));
+    EXPECT_TRUE(std::filesystem::exists(db + "/keyframes.sqlite"));
+    node.stop();
+    EXPECT_EQ(node.exitCode(), 0) << node.output();
+  }
+  {
+    ChildProcess node(nodeCommand(kNode, params), dir + "/run2.log");
+    Collector<intensity_loop_closure::LoopClosureArray> results(nh, "/loop_closures");
+    ASSERT_TRUE(waitForSubscriber("/points", kNode, 60.0)) << node.output();
+    ASSERT_TRUE(spinUntil([&] { return results.subscriber().getNumPublishers() > 0; }, 30.0));
+    const auto start = status();
+    EXPECT_EQ(start.keyframes, n1);
+    EXPECT_EQ(start.session, 2U);
+    EXPECT_EQ(start.snapshot_keyframes, n1);
+    ASSERT_TRUE(playBag(bags.second.path, {remap}));
+    ASSERT_TRUE(spinUntil([&] { return results.size() >= n2; }, 60.0)) << node.output();
+    KeyframeTruth truth;
+    for (const SimulatedBag* b : {&bags.first, &bags.second}) {
+      truth.stamps.insert(truth.stamps.end(), b->stamps.begin(), b->stamps.end());
+      truth.poses.insert(truth.poses.end(), b->poses.begin(), b->poses.end());
+    }
+    std::size_t with_loop = 0;
+    for (const auto& r : results.messages()) {
+      EXPECT_EQ(r->query_session, 2U);
+      EXPECT_GE(r->query_id, n1);
+      for (const auto& c : r->closures) {
+        EXPECT_EQ(c.query_session, 2U);
+        EXPECT_EQ(c.match_session, 1U) << "the second pass only overlaps the first session";
+        EXPECT_LT(c.match_id, n1);
+      }
+      checkClosures(r->closures, truth, n1 - 1);
+      with_loop += r->closures.empty() ? 0U : 1U;
+    }
+    std::printf("persistence: %zu of %zu scans of session 2 close a loop with session 1\n",
+                with_loop, n2);
+    EXPECT_GE(with_loop, n2 / 2);
+    // reset_session: session 3 starts, the keyframes stay.
+    intensity_loop_closure::ResetSession reset;
+    ASSERT_TRUE(callService("/reset_session", reset));
+    EXPECT_TRUE(reset.response.success);
+    EXPECT_EQ(reset.response.previous_session, 2U);
+    EXPECT_EQ(reset.response.session, 3U);
+    EXPECT_EQ(status().session, 3U);
+    EXPECT_EQ(status().keyframes, n1 + n2);
+    node.stop();
+    EXPECT_EQ(node.exitCode(), 0) << node.output();
+  }
+  std::filesystem::remove_all(dir);
+}
+
+/// Runs the node with @p params and expects it to exit 1 with @p message in its output.
+void expectStartupFailure(const std::string& name, const std::vector<std::string>& params,
+                          const std::string& message, const std::string& log) {
+  ChildProcess node(nodeCommand(name, params), log);
+  ASSERT_TRUE(node.wait(60.0)) << "the node kept running with " << params.front();
+  EXPECT_EQ(node.exitCode(), 1);
+  const std::string out = node.output();
+  EXPECT_NE(out.find(message), std::string::npos) << out;
+  EXPECT_NE(out.find("parameter namespace " + name), std::string::npos) << out;
+}
+
+TEST(StartupErrors, InvalidParametersStopTheNodeWithANamedError) {
+  const std::string dir = makeTempDir("startup");
+  expectStartupFailure("/bad_policy", {"queue_policy:=fifo"},
+                       "queue_policy = fifo is not allowed (drop_oldest, process_all)",
+                       dir + "/a.log");
+  expectStartupFailure("/bad_key", {"top_kk:=3"}, "unknown key 'top_kk'", dir + "/b.log");
+  expectStartupFailure("/bad_index", {"index:=kdtree"}, "kdtree", dir + "/c.log");
+  expectStartupFailure("/bad_window", {"exclusion_window:=-5"}, "exclusion_window", dir + "/d.log");
+  std::filesystem::remove_all(dir);
+}
+
+TEST(StartupErrors, ADatabaseOfAnotherExtractorIsRefused) {
+  const std::string dir = makeTempDir("shape");
+  {
+    ChildProcess node(nodeCommand("/orb_db", {"database_dir:=" + dir + "/db"}), dir + "/a.log");
+    ASSERT_TRUE(waitForSubscriber("/points", "/orb_db", 60.0)) << node.output();
+    node.stop();
+    EXPECT_EQ(node.exitCode(), 0) << node.output();
+  }
+  // A nested parameter (features/extractor) is set on the server, as rosparam load would.
+  ros::param::set("/brisk_db/features/extractor", std::string("brisk"));
+  ChildProcess node(nodeCommand("/brisk_db", {"database_dir:=" + dir + "/db"}), dir + "/b.log");
+  ASSERT_TRUE(node.wait(60.0));
+  EXPECT_EQ(node.exitCode(), 1);
+  const std::string out = node.output();
+  // The core names the first differing key of the database's shape with both values: ORB's
+  // 256-bit descriptors against BRISK's 512 bits.
+  EXPECT_NE(out.find("cannot start"), std::string::npos) << out;
+  EXPECT_NE(out.find("binary 32 bytes"), std::string::npos) << out;
+  EXPECT_NE(out.find("binary 64 bytes"), std::string::npos) << out;
+  std::filesystem::remove_all(dir);
+}
+
+TEST(StartupErrors, ANodeletWithInvalidParametersFailsToLoadAndTheManagerKeepsRunning) {
+  ros::NodeHandle nh;
+  std::vector<std::string> log;
+  std::mutex log_mutex;
+  ros::Subscriber rosout =
+      nh.subscribe<rosgraph_msgs::Log>("/rosout", 100, [&](const rosgraph_msgs::Log::ConstPtr& m) {
+        std::lock_guard<std::mutex> lock(log_mutex);
+        if (m->name == "/lc_manager") log.push_back(m->msg);
+      });
+  ASSERT_TRUE(waitForSubscriber("/rosout", ros::this_node::getName(), 10.0));
+  ASSERT_TRUE(spinUntil([&] { return rosout.getNumPublishers() > 0; }, 10.0));
+  spinUntil([] { return false; }, 2.0);  // the manager's /rosout connection too
+  const std::string dir = makeTempDir("bad_nodelet");
+  ChildProcess loader(
+      {"/usr/lib/nodelet/nodelet", "load", "intensity_loop_closure/LoopClosureNodelet",
+       "/lc_manager", "__name:=bad_nodelet", "_queue_size:=0", "--no-bond"},
+      dir + "/loader.log");
+  ASSERT_TRUE(loader.wait(60.0));
+  EXPECT_NE(loader.exitCode(), 0) << loader.output();
+  const std::string expected = "queue_size = 0 is not allowed (an integer from 1 to 100000)";
+  EXPECT_TRUE(spinUntil(
+      [&] {
+        std::lock_guard<std::mutex> lock(log_mutex);
+        for (const auto& l : log) {
+          if (l.find(expected) != std::string::npos) return true;
+        }
+        return false;
+      },
+      10.0))
+      << "no message from the manager with '" << expected << "'";
+  nodelet::NodeletList list;
+  ASSERT_TRUE(callService("/lc_manager/list", list)) << "the manager is gone";
+  for (const auto& n : list.response.nodelets) EXPECT_NE(n, "/bad_nodelet");
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace test
+}  // namespace ilc
+
+int main(int argc, char** argv) {
+  ::testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "test_persistence");
+  ros::NodeHandle nh;
+  return RUN_ALL_TESTS();
+}
