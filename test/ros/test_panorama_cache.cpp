@@ -43,7 +43,8 @@ TEST(PanoramaCache, ReplacingAnIdKeepsTheAccountRight) {
   const std::size_t one = cache.bytes();
   cache.put(1, noise(2));
   EXPECT_EQ(cache.size(), 1U);
-  EXPECT_NEAR(static_cast<double>(cache.bytes()), static_cast<double>(one), 0.05 * static_cast<double>(one));
+  EXPECT_NEAR(static_cast<double>(cache.bytes()), static_cast<double>(one),
+              0.05 * static_cast<double>(one));
   EXPECT_EQ(cv::norm(cache.get(1), noise(2), cv::NORM_INF), 0.0);
 }
 
