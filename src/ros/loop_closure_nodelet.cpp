@@ -184,13 +184,11 @@ LoopClosureNodelet::Impl::Impl(const std::string& name, ros::NodeHandle nh, ros:
   reset_srv_ = mt_nh.advertiseService("reset_session", &Impl::onReset, this);
   status_srv_ = mt_nh.advertiseService("get_status", &Impl::onStatus, this);
 
-  worker_ = std::thread(&Impl::workerLoop, this);
   // process_all: no drops in the transport either (0 = unbounded); the callback only queues.
   const uint32_t transport_queue =
       o.queue_policy == QueuePolicy::kProcessAll ? 0U : static_cast<uint32_t>(o.queue_size);
   cloud_sub_ = nh.subscribe("points", transport_queue, &Impl::onCloud, this,
                             ros::TransportHints().tcpNoDelay());
-
   const std::string db = dc.database_dir.empty() ? "in memory" : "'" + dc.database_dir + "'";
   NODELET_INFO(
       "loop closure on %s: sensor %s, %s + %s, database %s (%zu keyframes, session %u), queue "
@@ -201,10 +199,15 @@ LoopClosureNodelet::Impl::Impl(const std::string& name, ros::NodeHandle nh, ros:
   if (o.fixed_frame.empty() && o.publish_markers) {
     NODELET_INFO("fixed_frame is not set: keyframes get no pose and loop_markers is not published");
   }
+  // Last: nothing after this may throw (a joinable thread must not outlive a failed constructor).
+  worker_ = std::thread(&Impl::workerLoop, this);
 }
 
 LoopClosureNodelet::Impl::~Impl() {
   cloud_sub_.shutdown();
+  save_srv_.shutdown();
+  reset_srv_.shutdown();
+  status_srv_.shutdown();
   queue_.close();
   if (worker_.joinable()) worker_.join();
   std::lock_guard<std::mutex> lock(detector_mutex_);
