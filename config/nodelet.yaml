@@ -18,7 +18,7 @@ publish_matches: true
 publish_markers: true
 # Megabytes of PNG-compressed keyframe panoramas kept for the matches image (oldest dropped
 # first; a match whose panorama is gone is drawn with its keypoints only). 0 = none.
-match_image_cache_mb: 64.0
+match_image_cache_mb: 128.0
 # Processed scans the get_status timings (median, p95, max) are taken over.
 status_window: 200
 # Seconds between two loop_markers messages at most (a loop closure publishes at once).

@@ -37,7 +37,9 @@ struct NodeletOptions {
   bool publish_markers = true;
   /// Megabytes of PNG-compressed keyframe panoramas kept for the `matches` image (the oldest are
   /// dropped first; a match whose panorama is gone is drawn with its keypoints only). 0 = none.
-  double match_image_cache_mb = 64.0;
+  /// Measured: 34 KB per simulated OS1-64 panorama, 97 KB for the real OS2-128 street scan, so
+  /// 128 MB hold about 3800 OS1-64 keyframes (6 minutes at 10 Hz).
+  double match_image_cache_mb = 128.0;
   /// Processed scans the timings of get_status are taken over.
   int status_window = 200;
   /// Seconds between two loop_markers messages at most (a loop closure publishes at once).
