@@ -32,6 +32,8 @@
   <depend>libsqlite3-dev</depend>
   <depend>yaml-cpp</depend>
 
+  <!-- The launch files start rviz on request (rviz:=true); the package runs without it. -->
+  <exec_depend>rviz</exec_depend>
   <test_depend>rostest</test_depend>
   <test_depend>roslaunch</test_depend>
   <test_depend>rosgraph_msgs</test_depend>
