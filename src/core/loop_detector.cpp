@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <future>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -138,6 +139,7 @@ std::vector<std::string> LoopDetectorConfig::validate() const {
                         "with `ilc train-vocabulary`)"));
   }
   for (const std::string& p : verifier.validate()) add("verifier." + p);
+  for (const std::string& p : icp.validate()) add(p);
   if (exclusion_window < 0) {
     add(describeProblem("exclusion_window", std::to_string(exclusion_window), "0 or more scans"));
   }
@@ -230,6 +232,7 @@ LoopDetector::LoopDetector(LoopDetectorConfig config, DetectorLog log)
 
 LoopDetector::~LoopDetector() {
   try {
+    waitForSnapshot();
     saveSnapshot();
   } catch (const std::exception& e) {
     log(std::string("could not write the index snapshot on shutdown: ") + e.what());
@@ -277,6 +280,7 @@ void LoopDetector::openDatabase() {
                        std::to_string(keyframes_.size()) + ")");
     }
     keyframes_.push_back(toStoredKeyframe(k.id, k.session, k.stamp, k.pose, k.features));
+    keyframes_.back().cloud = k.cloud;
   });
   loadIndex();
   if (config_.read_only) {
@@ -354,19 +358,46 @@ void LoopDetector::addToIndex(const StoredKeyframe& keyframe) {
   ++index_->images;
 }
 
-void LoopDetector::saveSnapshot() {
-  if (!store_ || config_.read_only) return;
-  if (snapshot_keyframes_ == keyframes_.size() &&
-      fileExists(config_.database_dir + "/" + kSnapshotFile)) {
-    return;
-  }
+std::vector<uint8_t> LoopDetector::snapshotPayload() const {
   BinaryWriter out;
   out.putString(shapeFingerprint(shape()));
   out.put<uint64_t>(keyframes_.size());
   out.putVector(index_->serialise());
+  return out.release();
+}
+
+void LoopDetector::waitForSnapshot() {
+  if (!snapshot_job_.valid()) return;
+  try {
+    snapshot_job_.get();
+  } catch (const std::exception& e) {
+    snapshot_keyframes_ = 0;  // the file on disk is the previous one (written atomically)
+    log(std::string("could not write the index snapshot: ") + e.what());
+  }
+}
+
+void LoopDetector::saveSnapshot() {
+  if (!store_ || config_.read_only) return;
+  waitForSnapshot();
+  if (snapshot_keyframes_ == keyframes_.size() &&
+      fileExists(config_.database_dir + "/" + kSnapshotFile)) {
+    return;
+  }
   saveEnvelope(config_.database_dir + "/" + kSnapshotFile, kSnapshotMagic, kSnapshotVersion,
-               out.buffer());
+               snapshotPayload());
   snapshot_keyframes_ = keyframes_.size();
+}
+
+void LoopDetector::startBackgroundSnapshot() {
+  waitForSnapshot();
+  // The tree is copied here (tens of ms at 10k keyframes); checksum, write and fsync (seconds
+  // for a large tree) run on another thread, so process() does not stall on the disk.
+  auto payload = std::make_shared<std::vector<uint8_t>>(snapshotPayload());
+  const std::string path = config_.database_dir + "/" + kSnapshotFile;
+  snapshot_keyframes_ = keyframes_.size();
+  snapshot_job_ = std::async(std::launch::async, [payload, path]() {
+    saveEnvelope(path, kSnapshotMagic, kSnapshotVersion, *payload);
+  });
 }
 
 uint32_t LoopDetector::startSession() {
@@ -466,8 +497,9 @@ std::vector<LoopCandidate> LoopDetector::retrieve(const Features& features, uint
   return candidates;
 }
 
-bool LoopDetector::verifyCandidate(const Features& features, const DetectionResult& result,
-                                   LoopCandidate& c, LoopClosure& lc) const {
+bool LoopDetector::verifyCandidate(const Features& features, const std::vector<cv::Point3f>& cloud,
+                                   const DetectionResult& result, LoopCandidate& c,
+                                   LoopClosure& lc) const {
   const StoredKeyframe& match = keyframes_.at(c.match_id);
   lc.query_id = result.keyframe_id;
   lc.match_id = c.match_id;
@@ -503,10 +535,28 @@ bool LoopDetector::verifyCandidate(const Features& features, const DetectionResu
   lc.covariance = v.covariance;
   lc.inlier_pairs.reserve(v.inlier_indices.size());
   for (const int i : v.inlier_indices) lc.inlier_pairs.push_back(used[static_cast<std::size_t>(i)]);
-  return v.accepted;
+  if (!v.accepted || !config_.icp.enabled) return v.accepted;
+  if (cloud.empty() || match.cloud.empty())
+    return true;  // no clouds (e.g. keyframes from
+                  // before ICP was turned on)
+  const IcpResult icp = refineWithGicp(cloud, match.cloud, v.transform, config_.icp);
+  c.icp_fitness = icp.fitness;
+  lc.icp_fitness = icp.fitness;
+  if (icp.trusted) {
+    lc.transform = icp.transform;
+    lc.icp_refined = true;
+    return true;
+  }
+  if (config_.icp.reject_on_failure) {
+    c.accepted = false;
+    c.reason = icp.reason;
+    return false;
+  }
+  return true;
 }
 
-void LoopDetector::verifyCandidates(const Features& features, DetectionResult& result) {
+void LoopDetector::verifyCandidates(const Features& features, const std::vector<cv::Point3f>& cloud,
+                                    DetectionResult& result) {
   for (LoopCandidate& c : result.candidates) {
     LoopClosure lc;
     if (!config_.verification) {
@@ -526,7 +576,9 @@ void LoopDetector::verifyCandidates(const Features& features, DetectionResult& r
       result.loop_closures.push_back(std::move(lc));
       continue;
     }
-    if (verifyCandidate(features, result, c, lc)) result.loop_closures.push_back(std::move(lc));
+    if (verifyCandidate(features, cloud, result, c, lc)) {
+      result.loop_closures.push_back(std::move(lc));
+    }
   }
   if (config_.verification) {
     std::stable_sort(
@@ -565,7 +617,10 @@ DetectionResult LoopDetector::compare(const PointView& scan, double stamp, uint6
   result.timings.query_ms = msSince(t);
   t = Clock::now();
   LoopClosure lc;
-  const bool accepted = verifyCandidate(result.features, result, c, lc);
+  const std::vector<cv::Point3f> cloud = config_.icp.enabled
+                                             ? icpCloud(result.panorama, config_.icp.voxel_size)
+                                             : std::vector<cv::Point3f>();
+  const bool accepted = verifyCandidate(result.features, cloud, result, c, lc);
   lc.query_stamp = stamp;
   result.candidates.push_back(c);
   if (accepted) result.loop_closures.push_back(std::move(lc));
@@ -588,21 +643,43 @@ DetectionResult LoopDetector::process(const PointView& scan, double stamp,
 
 DetectionResult LoopDetector::processPanorama(Panorama panorama, double stamp,
                                               const std::optional<Eigen::Isometry3d>& pose) {
-  DetectionResult result;
-  auto t = Clock::now();
-  result.features = extractor_->extract(panorama);
+  const auto t = Clock::now();
+  Features features = extractor_->extract(panorama);
+  std::vector<cv::Point3f> cloud;
+  if (config_.icp.enabled) cloud = icpCloud(panorama, config_.icp.voxel_size);
+  const double extraction_ms = msSince(t);
+  DetectionResult result = processWithCloud(std::move(features), std::move(cloud), stamp, pose);
   result.panorama = std::move(panorama);
-  result.timings.extraction_ms = msSince(t);
+  result.timings.extraction_ms = extraction_ms;
+  result.timings.total_ms += extraction_ms;
+  return result;
+}
+
+DetectionResult LoopDetector::processFeatures(Features features, double stamp,
+                                              const std::optional<Eigen::Isometry3d>& pose) {
+  return processWithCloud(std::move(features), {}, stamp, pose);
+}
+
+DetectionResult LoopDetector::processWithCloud(Features features, std::vector<cv::Point3f> cloud,
+                                               double stamp,
+                                               const std::optional<Eigen::Isometry3d>& pose) {
+  if (features.format != extractor_->descriptorFormat() && !features.empty()) {
+    throw std::invalid_argument("processFeatures: " + features.format.toString() +
+                                " descriptors, the detector's extractor gives " +
+                                extractor_->descriptorFormat().toString());
+  }
+  DetectionResult result;
+  result.features = std::move(features);
   result.keypoints = result.features.size();
   result.keyframe_id = keyframes_.size();
   result.session = session_;
 
-  t = Clock::now();
+  auto t = Clock::now();
   result.candidates = retrieve(result.features, result.keyframe_id);
   result.timings.query_ms = msSince(t);
 
   t = Clock::now();
-  verifyCandidates(result.features, result);
+  verifyCandidates(result.features, cloud, result);
   for (LoopClosure& lc : result.loop_closures) lc.query_stamp = stamp;
   result.timings.verification_ms = msSince(t);
 
@@ -610,11 +687,13 @@ DetectionResult LoopDetector::processPanorama(Panorama panorama, double stamp,
   if (!config_.read_only) {
     StoredKeyframe stored =
         toStoredKeyframe(result.keyframe_id, session_, stamp, pose, result.features);
+    stored.cloud = std::move(cloud);
     if (store_) {
       Keyframe k;
       k.stamp = stamp;
       k.pose = pose;
       k.features = result.features;
+      k.cloud = stored.cloud;
       const uint64_t id = store_->add(k);  // committed before anything is reported
       if (id != result.keyframe_id) {
         throw StoreError("database '" + config_.database_dir + "' gave id " + std::to_string(id) +
@@ -627,7 +706,7 @@ DetectionResult LoopDetector::processPanorama(Panorama panorama, double stamp,
     if (store_ && config_.snapshot_interval > 0 &&
         keyframes_.size() - snapshot_keyframes_ >=
             static_cast<uint64_t>(config_.snapshot_interval)) {
-      saveSnapshot();
+      startBackgroundSnapshot();
     }
   }
   result.timings.insertion_ms = msSince(t);

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <future>
 #include <memory>
 #include <optional>
 #include <string>
@@ -19,6 +20,7 @@
 #include "intensity_loop_closure/core/feature_extractor.h"
 #include "intensity_loop_closure/core/geometric_verifier.h"
 #include "intensity_loop_closure/core/hbst_index.h"
+#include "intensity_loop_closure/core/icp_refiner.h"
 #include "intensity_loop_closure/core/keyframe_store.h"
 #include "intensity_loop_closure/core/panorama.h"
 #include "intensity_loop_closure/core/point_view.h"
@@ -75,6 +77,8 @@ struct LoopDetectorConfig {
   bool verification = true;
   MatcherConfig matcher;
   VerifierConfig verifier;
+  /// Optional GICP refinement of accepted candidates (keyframes then keep a downsampled cloud).
+  IcpConfig icp;
   /// Database directory ("" = in memory only, nothing persists).
   std::string database_dir;
   /// Query the database without inserting (localisation against a saved map).
@@ -104,7 +108,8 @@ struct LoopCandidate {
   int matches = 0;     ///< descriptor pairs offered to verification (0 when off)
   int inliers = 0;     ///< 0 when verification is off or failed
   bool accepted = false;
-  std::string reason;  ///< why verification rejected it ("" when accepted)
+  std::string reason;         ///< why verification rejected it ("" when accepted)
+  double icp_fitness = -1.0;  ///< metres^2 when ICP ran, else -1
 };
 
 /// @brief An accepted loop closure, ready for a pose-graph backend.
@@ -119,7 +124,9 @@ struct LoopClosure {
   int matches = 0;     ///< descriptor pairs (0 without verification)
   int inliers = 0;     ///< RANSAC inliers (0 without verification)
   bool verified = false;
-  double rmse = 0.0;  ///< metres, over the inliers
+  double rmse = 0.0;          ///< metres, over the inliers
+  bool icp_refined = false;   ///< the transform is GICP's (else RANSAC's)
+  double icp_fitness = -1.0;  ///< metres^2 when ICP ran, else -1
   /// Pose of the query sensor frame in the match sensor frame (p_match = transform * p_query);
   /// identity without verification.
   Eigen::Isometry3d transform = Eigen::Isometry3d::Identity();
@@ -160,6 +167,7 @@ struct StoredKeyframe {
   cv::Mat descriptors;
   std::vector<cv::Point3f> points;  ///< per keypoint (NaN when it has none)
   std::vector<cv::Point2f> pixels;  ///< per keypoint, panorama pixels
+  std::vector<cv::Point3f> cloud;   ///< downsampled scan for ICP (empty when ICP is off)
 };
 
 /// @brief Receives one line for each notable event (snapshot rebuilt, replayed, written).
@@ -194,13 +202,20 @@ class LoopDetector {
   /// @brief Same from a panorama already built with this detector's projection.
   DetectionResult processPanorama(Panorama panorama, double stamp,
                                   const std::optional<Eigen::Isometry3d>& pose = std::nullopt);
+  /// @brief Same from features already extracted with this detector's extractor (e.g. once per
+  /// extractor for several index configurations); the result has no panorama.
+  DetectionResult processFeatures(Features features, double stamp,
+                                  const std::optional<Eigen::Isometry3d>& pose = std::nullopt);
+  /// @brief Features of @p panorama with this detector's extractor.
+  Features extract(const Panorama& panorama) const { return extractor_->extract(panorama); }
 
   /// @brief Scores and verifies one scan against keyframe @p match_id only, without inserting it
   /// (for `ilc match` and diagnostics): one candidate, verified whatever its score and whether
   /// or not verification is configured. Throws std::out_of_range for an unknown keyframe.
   DetectionResult compare(const PointView& scan, double stamp, uint64_t match_id);
 
-  /// @brief Writes the index snapshot now (no-op in memory or read-only mode).
+  /// @brief Writes the index snapshot now and waits for it (no-op in memory or read-only
+  /// mode). The periodic snapshots of process() are written on a background thread.
   void saveSnapshot();
   /// @brief Ends the current session and starts a new one; returns its id. Scans of the new
   /// session are not excluded by the previous session's recent scans.
@@ -229,10 +244,16 @@ class LoopDetector {
   void loadIndex();
   void addToIndex(const StoredKeyframe& keyframe);
   std::vector<LoopCandidate> retrieve(const Features& features, uint64_t query_id);
-  void verifyCandidates(const Features& features, DetectionResult& result);
-  bool verifyCandidate(const Features& features, const DetectionResult& result, LoopCandidate& c,
-                       LoopClosure& closure) const;
+  void verifyCandidates(const Features& features, const std::vector<cv::Point3f>& cloud,
+                        DetectionResult& result);
+  bool verifyCandidate(const Features& features, const std::vector<cv::Point3f>& cloud,
+                       const DetectionResult& result, LoopCandidate& c, LoopClosure& closure) const;
+  DetectionResult processWithCloud(Features features, std::vector<cv::Point3f> cloud, double stamp,
+                                   const std::optional<Eigen::Isometry3d>& pose);
   void log(const std::string& line) const;
+  std::vector<uint8_t> snapshotPayload() const;
+  void startBackgroundSnapshot();
+  void waitForSnapshot();
 
   LoopDetectorConfig config_;
   DetectorLog log_;
@@ -246,6 +267,7 @@ class LoopDetector {
   uint32_t session_ = 1;
   uint64_t session_start_ = 0;  ///< first keyframe id of the current session
   uint64_t snapshot_keyframes_ = 0;
+  std::future<void> snapshot_job_;  ///< the periodic snapshot being written
 };
 
 /// @brief The keyframe of @p features as the detector stores it.
