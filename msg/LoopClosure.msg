@@ -30,6 +30,11 @@ bool verified
 # Root-mean-square distance of the inlier 3D point pairs after alignment, metres (0 when not
 # verified).
 float64 rmse
+# True when the transform was refined by GICP on the two scans' downsampled clouds (the
+# verifier's `icp` option); false: the RANSAC fit of the keypoints' 3D points. icp_fitness: mean
+# squared distance of GICP's correspondences, metres^2 (-1 when GICP did not run).
+bool icp_refined
+float64 icp_fitness
 
 # Pose of the query sensor frame in the match sensor frame (translation in metres, rotation as a
 # unit quaternion): a point p_q in the query frame is p_m = transform * p_q in the match frame.

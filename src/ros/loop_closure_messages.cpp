@@ -44,6 +44,8 @@ intensity_loop_closure::LoopClosure toLoopClosureMsg(const LoopClosure& c,
   m.inliers = static_cast<uint32_t>(std::max(0, c.inliers));
   m.verified = c.verified;
   m.rmse = c.rmse;
+  m.icp_refined = c.icp_refined;
+  m.icp_fitness = c.icp_fitness;
   m.transform = toTransformMsg(c.transform);
   for (int r = 0; r < 6; ++r) {
     for (int k = 0; k < 6; ++k)

@@ -39,6 +39,8 @@ TEST(LoopClosureMessages, ArrayCarriesEveryField) {
   c.inliers = 85;
   c.verified = true;
   c.rmse = 0.08;
+  c.icp_refined = true;
+  c.icp_fitness = 0.012;
   c.transform.translation() = Eigen::Vector3d(0.5, 0.1, 0.0);
   for (int i = 0; i < 6; ++i) {
     for (int j = 0; j < 6; ++j) c.covariance(i, j) = 10 * i + j;
@@ -67,6 +69,8 @@ TEST(LoopClosureMessages, ArrayCarriesEveryField) {
   EXPECT_EQ(m.inliers, 85U);
   EXPECT_TRUE(m.verified);
   EXPECT_DOUBLE_EQ(m.rmse, 0.08);
+  EXPECT_TRUE(m.icp_refined);
+  EXPECT_DOUBLE_EQ(m.icp_fitness, 0.012);
   EXPECT_DOUBLE_EQ(m.transform.translation.x, 0.5);
   EXPECT_DOUBLE_EQ(m.covariance[6 * 2 + 3], 23.0);  // row-major
   EXPECT_EQ(m.extractor, "orb");
