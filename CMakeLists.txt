@@ -51,11 +51,12 @@ if(NOT ILC_CORE_ONLY)
   find_package(catkin REQUIRED COMPONENTS
     roscpp nodelet pluginlib rosbag sensor_msgs std_msgs geometry_msgs visualization_msgs
     image_transport cv_bridge tf2_ros tf2_msgs message_generation)
-  add_message_files(FILES LoopClosure.msg LoopClosureArray.msg)
+  add_message_files(FILES LoopClosure.msg LoopClosureArray.msg StageTiming.msg)
+  add_service_files(FILES SaveDatabase.srv ResetSession.srv GetStatus.srv)
   generate_messages(DEPENDENCIES std_msgs geometry_msgs)
   catkin_package(
     INCLUDE_DIRS include
-    LIBRARIES ilc_core ilc_io ilc_ros
+    LIBRARIES ilc_core ilc_io ilc_ros ilc_nodelet
     CATKIN_DEPENDS roscpp nodelet pluginlib sensor_msgs std_msgs geometry_msgs visualization_msgs
                    image_transport cv_bridge tf2_ros tf2_msgs message_runtime)
   set(ILC_LIB_DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
@@ -271,11 +272,30 @@ add_library(ilc_ros
   src/ros/pointcloud2_conversion.cpp
   src/ros/bag_reader.cpp
   src/ros/bag_writer.cpp
+  # nodelet (issue 7): parameters, queue, timings, drawing, messages
+  src/ros/parameter_conversion.cpp
+  src/ros/nodelet_options.cpp
+  src/ros/timing_window.cpp
+  src/ros/panorama_cache.cpp
+  src/ros/match_image.cpp
+  src/ros/loop_closure_messages.cpp
+  src/ros/loop_markers.cpp
 )
-target_include_directories(ilc_ros SYSTEM PUBLIC ${catkin_INCLUDE_DIRS})
+# Generated message headers (devel/include) as SYSTEM: they are not ours to warn about.
+target_include_directories(ilc_ros SYSTEM PUBLIC ${catkin_INCLUDE_DIRS}
+  ${CATKIN_DEVEL_PREFIX}/include)
 target_link_libraries(ilc_ros PUBLIC ilc_core ilc_io ${catkin_LIBRARIES})
 add_dependencies(ilc_ros ${PROJECT_NAME}_generate_messages_cpp)
 ilc_target_warnings(ilc_ros)
+
+# The nodelet (issue 7): one plugin library (nodelet_plugins.xml names lib/libilc_nodelet) and
+# the standalone node, which loads the same class through nodelet::Loader.
+add_library(ilc_nodelet SHARED src/ros/loop_closure_nodelet.cpp)
+target_link_libraries(ilc_nodelet PUBLIC ilc_ros)
+ilc_target_warnings(ilc_nodelet)
+add_executable(loop_closure_node src/ros/loop_closure_node.cpp)
+target_link_libraries(loop_closure_node ilc_ros)
+ilc_target_warnings(loop_closure_node)
 
 # Command-line program: `ilc <subcommand>`.
 add_executable(ilc
@@ -303,6 +323,11 @@ if(ILC_BUILD_BENCHMARKS)
   add_executable(study_simulator benchmark/study_simulator.cpp)
   target_link_libraries(study_simulator ilc_ros ilc_test_support)
   ilc_target_warnings(study_simulator)
+  # nodelet (issue 7): publish -> LoopClosureArray latency at 10 Hz (scripts/measure_latency.sh).
+  add_executable(nodelet_latency benchmark/nodelet_latency.cpp)
+  target_link_libraries(nodelet_latency ilc_ros)
+  add_dependencies(nodelet_latency ilc_nodelet)
+  ilc_target_warnings(nodelet_latency)
 endif()
 
 if(CATKIN_ENABLE_TESTING)
@@ -314,6 +339,20 @@ if(CATKIN_ENABLE_TESTING)
     target_include_directories(test_${name} SYSTEM PRIVATE ${catkin_INCLUDE_DIRS})
     ilc_target_warnings(test_${name})
   endforeach()
+  # nodelet (issue 7): its parts, without a ROS master.
+  foreach(name parameter_conversion nodelet_options scan_queue timing_window panorama_cache
+               match_image loop_markers loop_closure_messages)
+    catkin_add_gtest(test_${name} test/ros/test_${name}.cpp)
+    target_link_libraries(test_${name} ilc_ros ilc_test_support ${GTEST_MAIN_LIBRARIES})
+    ilc_target_warnings(test_${name})
+  endforeach()
+  # Every class of nodelet_plugins.xml loads through pluginlib (package.xml's export).
+  catkin_add_gtest(test_nodelet_plugins test/ros/test_nodelet_plugins.cpp)
+  target_link_libraries(test_nodelet_plugins ilc_test_support ${catkin_LIBRARIES}
+    ${GTEST_MAIN_LIBRARIES})
+  target_include_directories(test_nodelet_plugins SYSTEM PRIVATE ${catkin_INCLUDE_DIRS})
+  add_dependencies(test_nodelet_plugins ilc_nodelet)
+  ilc_target_warnings(test_nodelet_plugins)
   catkin_add_gtest(test_ilc_cli test/ros/test_ilc_cli.cpp)
   target_link_libraries(test_ilc_cli ilc_test_support nlohmann_json::nlohmann_json
     ${GTEST_MAIN_LIBRARIES})
@@ -340,6 +379,42 @@ if(CATKIN_ENABLE_TESTING)
   target_compile_definitions(test_evaluate_cli PRIVATE ILC_BINARY="$<TARGET_FILE:ilc>")
   add_dependencies(test_evaluate_cli ilc)
   ilc_target_warnings(test_evaluate_cli)
+
+  # nodelet (issue 7): rostests of the nodelet in a manager and of the standalone node, fed by
+  # `rosbag play` (real bags, and simulated revisits written at test time).
+  add_library(ilc_rostest_support STATIC
+    test/rostest/rostest_support.cpp
+    test/rostest/revisit_bags.cpp
+    test/rostest/revisit_checks.cpp)
+  target_include_directories(ilc_rostest_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/test/rostest)
+  target_include_directories(ilc_rostest_support SYSTEM PUBLIC ${GTEST_INCLUDE_DIRS})
+  target_link_libraries(ilc_rostest_support PUBLIC ilc_ros ilc_test_support)
+  target_compile_definitions(ilc_rostest_support PRIVATE
+    ILC_DEVEL_BIN_DIR="${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION}")
+  ilc_target_warnings(ilc_rostest_support)
+  foreach(name real_bags revisit malformed persistence rviz)
+    add_rostest_gtest(test_${name} test/rostest/${name}.test test/rostest/test_${name}.cpp)
+    target_link_libraries(test_${name} ilc_rostest_support)
+    add_dependencies(test_${name} ilc_nodelet loop_closure_node)
+    ilc_target_warnings(test_${name})
+  endforeach()
+  add_executable(make_revisit_bags test/rostest/make_revisit_bags.cpp)
+  target_link_libraries(make_revisit_bags ilc_rostest_support)
+  ilc_target_warnings(make_revisit_bags)
+
+  # Every launch file parses and names existing packages, nodes and files.
+  find_package(roslaunch REQUIRED)
+  roslaunch_add_file_check(launch/loop_closure.launch)
+  roslaunch_add_file_check(launch/loop_closure.launch standalone:=true)
+  roslaunch_add_file_check(launch/ouster.launch)
+  roslaunch_add_file_check(launch/velodyne.launch)
+  roslaunch_add_file_check(launch/bag_playback.launch bag:=/tmp/recording.bag rviz:=false)
+  # With rviz installed (scripts/setup.sh --gui), also the variants that start it.
+  find_program(ILC_RVIZ_PROGRAM rviz)
+  if(ILC_RVIZ_PROGRAM)
+    roslaunch_add_file_check(launch/bag_playback.launch bag:=/tmp/recording.bag)
+    roslaunch_add_file_check(launch/loop_closure.launch rviz:=true)
+  endif()
 endif()
 
 if(ILC_BUILD_FUZZERS)
@@ -349,9 +424,10 @@ if(ILC_BUILD_FUZZERS)
   target_link_libraries(fuzz_pointcloud2 ilc_ros)
 endif()
 
-install(TARGETS ilc_core ilc_io ilc_ros
+install(TARGETS ilc_core ilc_io ilc_ros ilc_nodelet
   ARCHIVE DESTINATION ${ILC_LIB_DESTINATION}
   LIBRARY DESTINATION ${ILC_LIB_DESTINATION})
-install(TARGETS ilc RUNTIME DESTINATION ${ILC_BIN_DESTINATION})
+install(TARGETS ilc loop_closure_node RUNTIME DESTINATION ${ILC_BIN_DESTINATION})
+install(FILES nodelet_plugins.xml DESTINATION share/${PROJECT_NAME})
 install(DIRECTORY include/ DESTINATION include)
 install(DIRECTORY launch config DESTINATION share/${PROJECT_NAME})
