@@ -9,6 +9,7 @@
 #include <array>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -152,6 +153,11 @@ std::string makeTempDir(const std::string& name) {
   char* made = ::mkdtemp(pattern.data());
   if (made == nullptr) throw std::runtime_error("mkdtemp failed for " + pattern);
   return pattern;
+}
+
+ScopedTempDir::~ScopedTempDir() {
+  std::error_code ec;
+  std::filesystem::remove_all(path_, ec);
 }
 
 std::string develBinDir() { return ILC_DEVEL_BIN_DIR; }

@@ -97,6 +97,20 @@ class Collector {
 /// @brief A fresh temporary directory for one test.
 std::string makeTempDir(const std::string& name);
 
+/// @brief makeTempDir() removed again when the test ends, failed or not (the bags are large;
+/// what a failure needs, the tests print).
+class ScopedTempDir {
+ public:
+  explicit ScopedTempDir(const std::string& name) : path_(makeTempDir(name)) {}
+  ~ScopedTempDir();
+  ScopedTempDir(const ScopedTempDir&) = delete;
+  ScopedTempDir& operator=(const ScopedTempDir&) = delete;
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
+
 /// @brief The package's devel binary folder (the node and tools).
 std::string develBinDir();
 

@@ -41,7 +41,8 @@ intensity_loop_closure::GetStatus::Response status() {
 }
 
 TEST(Persistence, SaveThenRestartFindsLoopsAgainstThePreviousSession) {
-  const std::string dir = makeTempDir("persist");
+  const ScopedTempDir tmp("persist");
+  const std::string& dir = tmp.path();
   const std::string db = dir + "/db";
   const RevisitBags bags = writeRevisitBags(dir);
   const std::size_t n1 = bags.first.stamps.size(), n2 = bags.second.stamps.size();
@@ -108,7 +109,6 @@ TEST(Persistence, SaveThenRestartFindsLoopsAgainstThePreviousSession) {
     node.stop();
     EXPECT_EQ(node.exitCode(), 0) << node.output();
   }
-  std::filesystem::remove_all(dir);
 }
 
 /// Runs the node with @p params and expects it to exit 1 with @p message in its output.
@@ -123,18 +123,19 @@ void expectStartupFailure(const std::string& name, const std::vector<std::string
 }
 
 TEST(StartupErrors, InvalidParametersStopTheNodeWithANamedError) {
-  const std::string dir = makeTempDir("startup");
+  const ScopedTempDir tmp("startup");
+  const std::string& dir = tmp.path();
   expectStartupFailure("/bad_policy", {"queue_policy:=fifo"},
                        "queue_policy = fifo is not allowed (drop_oldest, process_all)",
                        dir + "/a.log");
   expectStartupFailure("/bad_key", {"top_kk:=3"}, "unknown key 'top_kk'", dir + "/b.log");
   expectStartupFailure("/bad_index", {"index:=kdtree"}, "kdtree", dir + "/c.log");
   expectStartupFailure("/bad_window", {"exclusion_window:=-5"}, "exclusion_window", dir + "/d.log");
-  std::filesystem::remove_all(dir);
 }
 
 TEST(StartupErrors, ADatabaseOfAnotherExtractorIsRefused) {
-  const std::string dir = makeTempDir("shape");
+  const ScopedTempDir tmp("shape");
+  const std::string& dir = tmp.path();
   {
     ChildProcess node(nodeCommand("/orb_db", {"database_dir:=" + dir + "/db"}), dir + "/a.log");
     ASSERT_TRUE(waitForSubscriber("/points", "/orb_db", 60.0)) << node.output();
@@ -152,7 +153,6 @@ TEST(StartupErrors, ADatabaseOfAnotherExtractorIsRefused) {
   EXPECT_NE(out.find("cannot start"), std::string::npos) << out;
   EXPECT_NE(out.find("binary 32 bytes"), std::string::npos) << out;
   EXPECT_NE(out.find("binary 64 bytes"), std::string::npos) << out;
-  std::filesystem::remove_all(dir);
 }
 
 TEST(StartupErrors, ANodeletWithInvalidParametersFailsToLoadAndTheManagerKeepsRunning) {
@@ -167,7 +167,8 @@ TEST(StartupErrors, ANodeletWithInvalidParametersFailsToLoadAndTheManagerKeepsRu
   ASSERT_TRUE(waitForSubscriber("/rosout", ros::this_node::getName(), 10.0));
   ASSERT_TRUE(spinUntil([&] { return rosout.getNumPublishers() > 0; }, 10.0));
   spinUntil([] { return false; }, 2.0);  // the manager's /rosout connection too
-  const std::string dir = makeTempDir("bad_nodelet");
+  const ScopedTempDir tmp("bad_nodelet");
+  const std::string& dir = tmp.path();
   ChildProcess loader(
       {"/usr/lib/nodelet/nodelet", "load", "intensity_loop_closure/LoopClosureNodelet",
        "/lc_manager", "__name:=bad_nodelet", "_queue_size:=0", "--no-bond"},
@@ -188,7 +189,6 @@ TEST(StartupErrors, ANodeletWithInvalidParametersFailsToLoadAndTheManagerKeepsRu
   nodelet::NodeletList list;
   ASSERT_TRUE(callService("/lc_manager/list", list)) << "the manager is gone";
   for (const auto& n : list.response.nodelets) EXPECT_NE(n, "/bad_nodelet");
-  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

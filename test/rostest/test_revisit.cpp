@@ -3,8 +3,6 @@
 // matches image, and the loop markers at the poses looked up in tf at each scan's stamp.
 #include <gtest/gtest.h>
 
-#include <filesystem>
-
 #include <ros/ros.h>
 #include <sensor_msgs/Image.h>
 #include <visualization_msgs/MarkerArray.h>
@@ -24,7 +22,8 @@ namespace {
 constexpr std::size_t kExclusionWindow = 20;  // as in revisit.test
 
 TEST(Revisit, LoopClosuresWithTheExpectedIdsAndTransforms) {
-  const std::string dir = makeTempDir("revisit");
+  const ScopedTempDir tmp("revisit");
+  const std::string& dir = tmp.path();
   const RevisitBags bags = writeRevisitBags(dir);
   const std::size_t n1 = bags.first.stamps.size(), n2 = bags.second.stamps.size();
   KeyframeTruth truth;
@@ -121,7 +120,6 @@ TEST(Revisit, LoopClosuresWithTheExpectedIdsAndTransforms) {
   EXPECT_EQ(status.response.skipped, 0U);
   EXPECT_EQ(status.response.loop_closures, closures);
   EXPECT_EQ(status.response.keyframes, n1 + n2);
-  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

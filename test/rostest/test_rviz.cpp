@@ -30,7 +30,8 @@ TEST(Rviz, SubscribesAndRendersWhileABagPlays) {
   ros::NodeHandle pnh("~");
   std::string config;
   ASSERT_TRUE(pnh.getParam("rviz_config", config));
-  const std::string dir = makeTempDir("rviz");
+  const ScopedTempDir tmp("rviz");
+  const std::string& dir = tmp.path();
   const char* keep = std::getenv("ILC_RVIZ_SCREENSHOT");
   const std::string shot = keep != nullptr ? keep : dir + "/rviz.png";
   const std::string trigger = dir + "/take_screenshot";
@@ -74,7 +75,6 @@ TEST(Rviz, SubscribesAndRendersWhileABagPlays) {
   cv::meanStdDev(img, mean, stddev);
   EXPECT_GT(stddev[0] + stddev[1] + stddev[2], 30.0);
   std::printf("rviz screenshot: %s\n", shot.c_str());
-  if (keep == nullptr) std::filesystem::remove_all(dir);
 }
 
 }  // namespace
