@@ -377,18 +377,23 @@ DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::str
   }
 }
 
-DetectorSettings loadDetectorSettings(const std::string& path_in) {
-  const std::string path = path_in.empty() ? configDir() + "/loop_closure.yaml" : path_in;
-  if (!isFile(path)) throw ConfigError("configuration file '" + path + "' does not exist");
-  YAML::Node root;
+DetectorConfigFile readDetectorConfigFile(const std::string& path_in) {
+  DetectorConfigFile f;
+  f.path = path_in.empty() ? configDir() + "/loop_closure.yaml" : path_in;
+  if (!isFile(f.path)) throw ConfigError("configuration file '" + f.path + "' does not exist");
   try {
-    root = YAML::LoadFile(path);
+    f.root = YAML::LoadFile(f.path);
   } catch (const YAML::Exception& e) {
-    throw ConfigError("cannot parse '" + path + "': " + e.what());
+    throw ConfigError("cannot parse '" + f.path + "': " + e.what());
   }
-  const auto slash = path.find_last_of('/');
-  const std::string dir = slash == std::string::npos ? "." : path.substr(0, slash);
-  return detectorSettingsFromYaml(root, "'" + path + "'", dir);
+  const auto slash = f.path.find_last_of('/');
+  f.dir = slash == std::string::npos ? "." : slash == 0 ? "/" : f.path.substr(0, slash);
+  return f;
+}
+
+DetectorSettings loadDetectorSettings(const std::string& path) {
+  const DetectorConfigFile f = readDetectorConfigFile(path);
+  return detectorSettingsFromYaml(f.root, "'" + f.path + "'", f.dir);
 }
 
 }  // namespace ilc

@@ -121,22 +121,14 @@ std::size_t kittiScanNumber(const std::string& file, std::size_t fallback) {
 
 /// loadDetectorSettings(), except that a bag-of-words configuration may leave `vocabulary` out:
 /// the evaluation then takes it from --vocabulary-dir or trains it on held-out scans.
-DetectorSettings loadEvaluationSettings(const std::string& path_in) {
-  const std::string path = path_in.empty() ? configDir() + "/loop_closure.yaml" : path_in;
-  if (!isFile(path)) throw ConfigError("configuration file '" + path + "' does not exist");
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::Exception& e) {
-    throw ConfigError("cannot parse '" + path + "': " + e.what());
-  }
+DetectorSettings loadEvaluationSettings(const std::string& path) {
+  DetectorConfigFile file = readDetectorConfigFile(path);
+  YAML::Node& root = file.root;
   const bool later = root.IsMap() && root["index"] && root["index"].IsScalar() &&
                      root["index"].as<std::string>() == "bow" && !root["vocabulary"];
   // A stand-in that passes validation; cleared below (nothing opens it).
   if (later) root["vocabulary"] = "/vocabulary-given-or-trained-by-ilc-evaluate";
-  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
-  DetectorSettings s =
-      detectorSettingsFromYaml(root, "'" + path + "'", dir.empty() ? "." : dir.string());
+  DetectorSettings s = detectorSettingsFromYaml(root, "'" + file.path + "'", file.dir);
   if (later) s.detector.vocabulary_path.clear();
   return s;
 }

@@ -55,7 +55,17 @@ struct DetectorSettings {
 /// paths (sensor file, vocabulary, model) are taken relative to @p base_dir when it is given.
 DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::string& what,
                                           const std::string& base_dir = "");
-/// @brief Same from a file ("" = the package's config/loop_closure.yaml).
+/// @brief A detector configuration file as read: its path, its folder (for relative paths) and
+/// its YAML, before the keys are interpreted.
+struct DetectorConfigFile {
+  std::string path;
+  std::string dir;
+  YAML::Node root;
+};
+/// @brief Reads @p path ("" = the package's config/loop_closure.yaml). Throws ConfigError when it
+/// does not exist or does not parse.
+DetectorConfigFile readDetectorConfigFile(const std::string& path);
+/// @brief detectorSettingsFromYaml() of readDetectorConfigFile(@p path).
 DetectorSettings loadDetectorSettings(const std::string& path);
 
 }  // namespace ilc
