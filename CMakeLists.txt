@@ -88,6 +88,7 @@ set(ILC_CORE_SOURCES
   src/core/circular_padding.cpp
   src/core/keypoint_validity.cpp
   src/core/orb_extractor.cpp
+  src/core/circular_orb.cpp
   src/core/brisk_extractor.cpp
   src/core/surf_descriptor.cpp
   src/core/fast_hessian_detector.cpp

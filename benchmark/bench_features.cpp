@@ -30,7 +30,7 @@ const ilc::Panorama& kittiPanorama(int rows) {
   return it->second;
 }
 
-enum Variant { kPaper, kUpsampled, kNativeDetector };
+enum Variant { kPaper, kUpsampled, kNativeDetector, kCircularPyramid };
 
 void extract(benchmark::State& state, ilc::ExtractorType type, Variant variant) {
   if (ilc::test::sharedDataDir().empty()) {
@@ -47,6 +47,7 @@ void extract(benchmark::State& state, ilc::ExtractorType type, Variant variant) 
     config.learned.model_path = models + "/alike_t/alike_t.onnx";
   }
   if (variant == kUpsampled) config.vertical_upsample = 2;
+  if (variant == kCircularPyramid) config.orb.pyramid = ilc::OrbPyramid::kCircular;
   if (variant == kNativeDetector) {
     config.brisk.detector = ilc::KeypointDetector::kNative;
     config.surf.detector = ilc::KeypointDetector::kNative;
@@ -64,6 +65,9 @@ void extract(benchmark::State& state, ilc::ExtractorType type, Variant variant) 
 
 void BM_FastOrb(benchmark::State& s) { extract(s, ilc::ExtractorType::kOrb, kPaper); }
 void BM_FastOrbUpsampled(benchmark::State& s) { extract(s, ilc::ExtractorType::kOrb, kUpsampled); }
+void BM_FastOrbCircular(benchmark::State& s) {
+  extract(s, ilc::ExtractorType::kOrb, kCircularPyramid);
+}
 void BM_FastBrisk(benchmark::State& s) { extract(s, ilc::ExtractorType::kBrisk, kPaper); }
 void BM_BriskNative(benchmark::State& s) {
   extract(s, ilc::ExtractorType::kBrisk, kNativeDetector);
@@ -74,6 +78,7 @@ void BM_LearnedAlikeT(benchmark::State& s) { extract(s, ilc::ExtractorType::kLea
 
 BENCHMARK(BM_FastOrb)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FastOrbUpsampled)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FastOrbCircular)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FastBrisk)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_BriskNative)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FastSurf)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);

@@ -11,6 +11,9 @@ features:
   vertical_upsample: 2    # rows x2 before extraction: ORB's 8 levels fit a 64-row panorama
   # detector: fast        # brisk/surf keypoints: fast (paper) | native (scale space)
   # model: ../models/alike_t.onnx   # learned: ONNX file (default $ILC_MODELS_DIR/alike_t/alike_t.onnx)
+  # orb:                 # Table I: features 300, scale_factor 1.2, levels 8, edge_threshold 15
+  #   pyramid: opencv    # opencv (cv::ORB's resized levels) | circular (levels keep every
+  #                      # column: a yaw rotation by whole columns gives the same features)
 
 index: hbst               # hbst (binary descriptors) | bow (needs `vocabulary`)
 hbst:

@@ -32,7 +32,7 @@ bool sameFeatures(const FeatureConfig& a, const FeatureConfig& b) {
   const auto fast = [](const FastConfig& f) { return std::tie(f.threshold, f.nonmax_suppression); };
   const auto orb = [](const OrbConfig& o) {
     return std::tie(o.features, o.scale_factor, o.levels, o.edge_threshold, o.patch_size,
-                    o.harris_score);
+                    o.harris_score, o.pyramid);
   };
   const auto brisk = [](const BriskConfig& k) {
     return std::tie(k.detector, k.threshold, k.octaves, k.pattern_scale, k.max_features);

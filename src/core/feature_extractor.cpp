@@ -341,6 +341,8 @@ const EnumName<LearnedConvention> kConventionNames[] = {
     {"auto", LearnedConvention::kAuto},
     {"dense", LearnedConvention::kDense},
     {"superpoint", LearnedConvention::kSuperPoint}};
+const EnumName<OrbPyramid> kPyramidNames[] = {{"circular", OrbPyramid::kCircular},
+                                              {"opencv", OrbPyramid::kOpenCv}};
 
 }  // namespace
 
@@ -360,5 +362,10 @@ LearnedConvention parseLearnedConvention(const std::string& text) {
 std::string toString(LearnedConvention convention) {
   return enumName(convention, kConventionNames);
 }
+
+OrbPyramid parseOrbPyramid(const std::string& text) {
+  return parseEnum(text, "ORB pyramid", kPyramidNames);
+}
+std::string toString(OrbPyramid pyramid) { return enumName(pyramid, kPyramidNames); }
 
 }  // namespace ilc

@@ -2,6 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
+#include <stdexcept>
+
+#include "intensity_loop_closure/core/circular_orb.h"
 
 namespace ilc {
 namespace {
@@ -17,6 +21,7 @@ OrbExtractor::OrbExtractor(const FeatureConfig& config) : FeatureExtractor(confi
   orb_ = cv::ORB::create(kUnlimited, o.scale_factor, o.levels, o.edge_threshold, 0, 2,
                          o.harris_score ? cv::ORB::HARRIS_SCORE : cv::ORB::FAST_SCORE, o.patch_size,
                          config.fast.threshold);
+  describer_ = CircularOrbPyramid::createDescriber(o);
 }
 
 DescriptorFormat OrbExtractor::descriptorFormat() const {
@@ -24,13 +29,27 @@ DescriptorFormat OrbExtractor::descriptorFormat() const {
 }
 
 void OrbExtractor::detect(const PreparedImage& input, std::vector<cv::KeyPoint>& keypoints) const {
-  // No mask: cv::ORB would build a pyramid of it, and keypoints on empty pixels are dropped
-  // before the shares are applied anyway.
+  // No mask: keypoints on empty pixels are dropped before the shares are applied anyway.
+  if (config().orb.pyramid == OrbPyramid::kCircular) {
+    auto pyramid =
+        std::make_shared<const CircularOrbPyramid>(input.image, config().orb, config().fast);
+    keypoints = pyramid->detect();
+    input.state = pyramid;
+    return;
+  }
   orb_->detect(input.image, keypoints);
 }
 
 void OrbExtractor::describe(const PreparedImage& input, std::vector<cv::KeyPoint>& keypoints,
                             cv::Mat& descriptors) const {
+  if (config().orb.pyramid == OrbPyramid::kCircular) {
+    const auto* pyramid = static_cast<const CircularOrbPyramid*>(input.state.get());
+    if (pyramid == nullptr) {
+      throw std::logic_error("orb extractor: describe() without detect() on the same image");
+    }
+    descriptors = pyramid->describe(keypoints, *describer_);
+    return;
+  }
   orb_->compute(input.image, keypoints, descriptors);
 }
 
@@ -66,7 +85,11 @@ std::vector<std::size_t> OrbExtractor::retain(const std::vector<cv::KeyPoint>& k
   return kept;
 }
 
-int OrbExtractor::seamReach(int /*rows*/) const {
+int OrbExtractor::seamReach(int rows) const {
+  if (config().orb.pyramid == OrbPyramid::kCircular) {
+    const int levels = CircularOrbPyramid::usableLevels(config().orb, rows);
+    return CircularOrbPyramid::columnReach(config().orb, std::max(levels - 1, 0)) + 1;
+  }
   // The coarsest level reads max(edge threshold, half patch) pixels of its own around a
   // keypoint, i.e. that many times scale^(levels - 1) at full resolution, plus FAST's circle.
   const OrbConfig& o = config().orb;

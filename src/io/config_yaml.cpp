@@ -222,13 +222,15 @@ FeatureConfig featureConfigFromYaml(const YAML::Node& node, const std::string& b
     const std::string q = p + "orb.";
     rejectUnknownKeys(
         n, q,
-        {"features", "scale_factor", "levels", "edge_threshold", "patch_size", "harris_score"});
+        {"features", "scale_factor", "levels", "edge_threshold", "patch_size", "harris_score",
+         "pyramid"});
     readKey(n, q, "features", c.orb.features);
     readKey(n, q, "scale_factor", c.orb.scale_factor);
     readKey(n, q, "levels", c.orb.levels);
     readKey(n, q, "edge_threshold", c.orb.edge_threshold);
     readKey(n, q, "patch_size", c.orb.patch_size);
     readKey(n, q, "harris_score", c.orb.harris_score);
+    readEnum(n, q, "pyramid", &parseOrbPyramid, c.orb.pyramid);
   }
   if (const YAML::Node n = node["brisk"]) {
     const std::string q = p + "brisk.";

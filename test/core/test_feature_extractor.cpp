@@ -403,6 +403,7 @@ TEST(FeatureExtractorPipeline, KeypointsCarryThe3dPointOfTheirPixel) {
 
 struct RealExpectation {
   ExtractorType type;
+  OrbPyramid pyramid;                        // ORB only
   std::size_t min_keypoints, max_keypoints;  // per panorama, frames 0-5 and 15
   int seam_shift;                            // columns
   double seam_tolerance;                     // pixels (times 1.2^level for ORB)
@@ -420,7 +421,9 @@ class RealPanoramas : public ::testing::TestWithParam<RealExpectation> {
     if (GetParam().type == ExtractorType::kLearned && alikeModelPath().empty()) {
       GTEST_SKIP() << "shared models not found";
     }
-    extractor_ = createFeatureExtractor(presetFor(GetParam().type));
+    FeatureConfig c = presetFor(GetParam().type);
+    c.orb.pyramid = GetParam().pyramid;
+    extractor_ = createFeatureExtractor(c);
   }
   std::unique_ptr<FeatureExtractor> extractor_;
 };
@@ -499,23 +502,33 @@ TEST_P(RealPanoramas, RepeatableUnderASmallViewpointChange) {
 }
 
 // Bounds: measured on frames 0-5 and 15 with the committed hdl64e preset (the test prints the
-// figures), then widened. Counts: ORB 171-197, BRISK 615-801, SURF 1025-1301, learned 300.
-// Seam, worst of 3 frames (position / same descriptor): ORB 0.904 / 0.809 (its pyramid levels
-// are resampled with another phase after a shift: level 0 alone is exact, see
-// test_orb_extractor), BRISK and SURF 1.000 / 0.998, learned 0.967 / 0.923 (shift 64, a
-// multiple of the network's stride; the model itself is not shift-equivariant otherwise).
-// Repeatability, mean of 3 frames (re-detected / matched): ORB 0.636 / 0.383, BRISK
+// figures), then widened. Counts: ORB 171-197 (circular pyramid 163-193), BRISK 615-801, SURF
+// 1025-1301, learned 300. Seam, worst of 3 frames (position / same descriptor): ORB 0.904 /
+// 0.809 (cv::ORB's levels are resampled with another phase after a shift: level 0 alone is
+// exact), ORB with the circular pyramid 1.000 / 0.989 (exact on every level, see
+// test_orb_extractor; the nearest keypoint is sometimes one of another level at the same
+// pixel), BRISK and SURF 1.000 / 0.998, learned 0.967 / 0.923 (shift 64, a multiple of the
+// network's stride; the model itself is not shift-equivariant otherwise). Repeatability, mean
+// of 3 frames (re-detected / matched): ORB 0.636 / 0.383 (circular 0.649 / 0.403), BRISK
 // 0.634 / 0.305, SURF 0.662 / 0.237, learned 0.409 / 0.348.
-INSTANTIATE_TEST_SUITE_P(
-    Extractors, RealPanoramas,
-    ::testing::Values(
-        RealExpectation{ExtractorType::kOrb, 145, 240, 337, 1.5, 64.0, 0.85, 0.75, 0.55, 0.32},
-        RealExpectation{ExtractorType::kBrisk, 500, 950, 337, 1e-3, 8.0, 0.99, 0.99, 0.55, 0.25},
-        RealExpectation{ExtractorType::kSurf, 850, 1500, 337, 1e-3, 1e-3, 0.99, 0.99, 0.58, 0.2},
-        RealExpectation{ExtractorType::kLearned, 300, 300, 64, 1.0, 0.1, 0.95, 0.9, 0.35, 0.3}),
-    [](const ::testing::TestParamInfo<RealExpectation>& info) {
-      return toString(info.param.type);
-    });
+constexpr OrbPyramid kCv = OrbPyramid::kOpenCv;
+INSTANTIATE_TEST_SUITE_P(Extractors, RealPanoramas,
+                         ::testing::Values(RealExpectation{ExtractorType::kOrb, kCv, 145, 240, 337,
+                                                           1.5, 64.0, 0.85, 0.75, 0.55, 0.32},
+                                           RealExpectation{ExtractorType::kOrb,
+                                                           OrbPyramid::kCircular, 140, 240, 337,
+                                                           1.5, 64.0, 0.99, 0.97, 0.57, 0.35},
+                                           RealExpectation{ExtractorType::kBrisk, kCv, 500, 950,
+                                                           337, 1e-3, 8.0, 0.99, 0.99, 0.55, 0.25},
+                                           RealExpectation{ExtractorType::kSurf, kCv, 850, 1500,
+                                                           337, 1e-3, 1e-3, 0.99, 0.99, 0.58, 0.2},
+                                           RealExpectation{ExtractorType::kLearned, kCv, 300, 300,
+                                                           64, 1.0, 0.1, 0.95, 0.9, 0.35, 0.3}),
+                         [](const ::testing::TestParamInfo<RealExpectation>& info) {
+                           const bool circular = info.param.type == ExtractorType::kOrb &&
+                                                 info.param.pyramid == OrbPyramid::kCircular;
+                           return toString(info.param.type) + (circular ? "_circular" : "");
+                         });
 
 }  // namespace
 }  // namespace ilc

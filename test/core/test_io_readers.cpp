@@ -166,6 +166,13 @@ TEST(DetectorSettings, KeysOverrideThePresetAndErrorsNameKeyValueAndAllowedValue
   EXPECT_EQ(s.detector.features.type, ExtractorType::kBrisk);
   EXPECT_EQ(s.detector.exclusion_window, 50);
   EXPECT_EQ(s.detector.verifier.min_inliers, 20);
+  EXPECT_EQ(s.detector.features.orb.pyramid, OrbPyramid::kOpenCv);
+  const DetectorSettings circular =
+      detectorSettingsFromYaml(YAML::Load("{features: {orb: {pyramid: circular}}}"), "test");
+  EXPECT_EQ(circular.detector.features.orb.pyramid, OrbPyramid::kCircular);
+  EXPECT_NE(settingsError("{features: {orb: {pyramid: gauss}}}")
+                .find("ORB pyramid 'gauss' is not one of circular, opencv"),
+            std::string::npos);
 
   EXPECT_EQ(settingsError("{top_k: 0}"),
             "test: invalid loop detector configuration:\n  top_k = 0 is not allowed (1 or more)");

@@ -1,5 +1,6 @@
 // FAST+ORB: the budget per pyramid level, the 300-feature note on 64-row panoramas and
-// its remedy, and the seam at full resolution.
+// its remedy, the seam on every level (the circular pyramid) against cv::ORB's pyramid, and
+// CircularOrbPyramid against OpenCV where they must agree.
 
 #include <gtest/gtest.h>
 
@@ -7,7 +8,13 @@
 #include <cstdio>
 #include <map>
 #include <numeric>
+#include <set>
+#include <utility>
 
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "intensity_loop_closure/core/circular_orb.h"
 #include "intensity_loop_closure/core/circular_padding.h"
 #include "intensity_loop_closure/core/orb_extractor.h"
 #include "intensity_loop_closure/core/panorama_builder.h"
@@ -91,50 +98,211 @@ TEST(OrbExtractor, ThreeHundredFeatureNoteAndItsRemedy) {
   EXPECT_GT(mean_upsampled, mean_five);
 }
 
-TEST(OrbExtractor, FullResolutionKeypointsAreExactAcrossTheSeam) {
+// Keypoints of @p a found in @p b at x + shift, on the same level and row, with the same 256
+// bits.
+std::size_t exactAfterShift(const Features& a, const Features& b, int shift) {
+  const int w = a.image_cols;
+  std::size_t exact = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const Keypoint& k = a.keypoints[i];
+    const float xs = std::fmod(k.pixel.x + static_cast<float>(shift), static_cast<float>(w));
+    for (std::size_t j = 0; j < b.size(); ++j) {
+      const Keypoint& m = b.keypoints[j];
+      if (m.octave == k.octave && circularColumnDistance(m.pixel.x, xs, w) < 1e-3f &&
+          std::fabs(m.pixel.y - k.pixel.y) < 1e-3f &&
+          cv::norm(a.descriptors.row(static_cast<int>(i)), b.descriptors.row(static_cast<int>(j)),
+                   cv::NORM_HAMMING) == 0.0) {
+        ++exact;
+        break;
+      }
+    }
+  }
+  return exact;
+}
+
+// Shifts that bring the strongest keypoints of @p a just before and just after the seam, and
+// a few arbitrary ones.
+std::vector<int> seamShifts(const Features& a) {
+  std::vector<int> shifts = {1, 337, 512, 901};
+  for (std::size_t i = 0; i < 3; ++i) {
+    const int x = static_cast<int>(std::lround(a.keypoints[i].pixel.x));
+    shifts.push_back(1024 - x + 3);
+    shifts.push_back(1024 - x - 4);
+  }
+  return shifts;
+}
+
+// The seam test at its strictest: with the circular pyramid (orb.pyramid) every
+// keypoint of every level comes back after any whole-column shift, at the shifted place, with
+// the same 256 bits.
+TEST(OrbExtractor, EveryLevelIsExactUnderAnyColumnShift) {
   ILC_SHARED_DATA_OR_SKIP(data);
-  const OrbExtractor orb{FeatureConfig{}};
-  std::size_t at_seam = 0;
+  for (int upsample : {1, 2}) {
+    FeatureConfig c;
+    c.orb.pyramid = OrbPyramid::kCircular;
+    c.vertical_upsample = upsample;
+    const OrbExtractor orb(c);
+    std::size_t at_seam = 0;
+    for (int frame : {0, 15}) {
+      const Panorama p = kittiPanorama(frame);
+      const Features a = orb.extract(p.intensity, p.mask);
+      const std::map<int, int> levels = perLevel(a);
+      EXPECT_GE(levels.rbegin()->first, upsample == 1 ? 3 : 6);
+      for (int shift : seamShifts(a)) {
+        const Features b = orb.extract(shiftColumnsCircular(p.intensity, shift),
+                                       shiftColumnsCircular(p.mask, shift));
+        ASSERT_EQ(b.size(), a.size()) << "frame " << frame << " shift " << shift;
+        EXPECT_EQ(exactAfterShift(a, b, shift), a.size())
+            << "frame " << frame << " shift " << shift << " upsample " << upsample;
+        for (const Keypoint& k : a.keypoints) {
+          const float xs = std::fmod(k.pixel.x + static_cast<float>(shift), 1024.0f);
+          if (xs < 16 || xs > 1008) ++at_seam;
+        }
+      }
+    }
+    std::printf("upsample %d: keypoints brought within 16 columns of the seam: %zu\n", upsample,
+                at_seam);
+    EXPECT_GE(at_seam, 30U);
+  }
+}
+
+// cv::ORB's own pyramid, for comparison: level 0 is exact, the resized levels are not (each is
+// resampled with another phase after a shift, so their keypoints move by fractions of a pixel
+// and their bits change). Measured on frames 0 and 15: no upper-level keypoint comes back
+// exactly (within 1.5 px x 1.2^level and 64 bits, about 80 %: see test_feature_extractor).
+TEST(OrbExtractor, OpenCvPyramidLosesItsUpperLevelsAfterAShift) {
+  ILC_SHARED_DATA_OR_SKIP(data);
+  FeatureConfig c;
+  c.orb.pyramid = OrbPyramid::kOpenCv;
+  const OrbExtractor orb(c);
   for (int frame : {0, 15}) {
     const Panorama p = kittiPanorama(frame);
     const Features a = orb.extract(p.intensity, p.mask);
-    // Shifts that bring the strongest keypoints just before and just after the seam.
-    std::vector<int> shifts;
-    for (std::size_t i = 0; i < 3; ++i) {
-      const int x = static_cast<int>(std::lround(a.keypoints[i].pixel.x));
-      shifts.push_back(1024 - x + 3);
-      shifts.push_back(1024 - x - 4);
+    const int shift = 337;
+    const Features b =
+        orb.extract(shiftColumnsCircular(p.intensity, shift), shiftColumnsCircular(p.mask, shift));
+    Features a0 = a;
+    Features upper = a;
+    a0.keypoints.clear();
+    upper.keypoints.clear();
+    a0.descriptors = cv::Mat(0, 32, CV_8UC1);
+    upper.descriptors = cv::Mat(0, 32, CV_8UC1);
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      Features& to = a.keypoints[i].octave == 0 ? a0 : upper;
+      to.keypoints.push_back(a.keypoints[i]);
+      to.descriptors.push_back(a.descriptors.row(static_cast<int>(i)));
     }
-    for (int shift : shifts) {
-      const Features b = orb.extract(shiftColumnsCircular(p.intensity, shift),
-                                     shiftColumnsCircular(p.mask, shift));
-      // Level 0 is not resampled, so a shift can only change it through the seam: every level-0
-      // keypoint must come back at the same place with the same 256 bits. (Higher levels are
-      // resampled with another phase after a shift; see test_feature_extractor.)
-      std::size_t level0 = 0;
-      std::size_t exact = 0;
-      for (std::size_t i = 0; i < a.size(); ++i) {
-        if (a.keypoints[i].octave != 0) continue;
-        ++level0;
-        const float xs = std::fmod(a.keypoints[i].pixel.x + static_cast<float>(shift), 1024.0f);
-        if (xs < 16 || xs > 1008) ++at_seam;
-        for (std::size_t j = 0; j < b.size(); ++j) {
-          if (b.keypoints[j].octave == 0 &&
-              circularColumnDistance(b.keypoints[j].pixel.x, xs, 1024) < 1e-3f &&
-              std::fabs(b.keypoints[j].pixel.y - a.keypoints[i].pixel.y) < 1e-3f &&
-              cv::norm(a.descriptors.row(static_cast<int>(i)),
-                       b.descriptors.row(static_cast<int>(j)), cv::NORM_HAMMING) == 0.0) {
-            ++exact;
-            break;
-          }
-        }
-      }
-      EXPECT_EQ(exact, level0) << "frame " << frame << " shift " << shift;
-      EXPECT_GT(level0, 40U);
+    const double upper_exact =
+        static_cast<double>(exactAfterShift(upper, b, shift)) / static_cast<double>(upper.size());
+    std::printf("opencv pyramid, frame %d: level 0 %zu of %zu exact, upper levels %.3f\n", frame,
+                exactAfterShift(a0, b, shift), a0.size(), upper_exact);
+    EXPECT_EQ(exactAfterShift(a0, b, shift), a0.size());
+    EXPECT_LT(upper_exact, 0.1);
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// CircularOrbPyramid against OpenCV where they must agree
+// ---------------------------------------------------------------------------------------------
+
+TEST(CircularOrbPyramid, LevelsAndColumnOffsets) {
+  const OrbConfig o;
+  EXPECT_EQ(CircularOrbPyramid::usableLevels(o, 64), 5);  // level 5 is 26 rows < 2 x 15
+  EXPECT_EQ(CircularOrbPyramid::usableLevels(o, 128), 8);
+  EXPECT_EQ(CircularOrbPyramid::usableLevels(o, 30), 0);
+  const cv::Mat image(128, 256, CV_8UC1, cv::Scalar(7));
+  const CircularOrbPyramid pyramid(image, o, FastConfig{});
+  ASSERT_EQ(pyramid.levels().size(), 8U);
+  for (std::size_t k = 0; k < 8; ++k) {
+    const CircularOrbPyramid::Level& l = pyramid.levels()[k];
+    const double scale = std::pow(static_cast<double>(1.2f), static_cast<double>(k));
+    EXPECT_NEAR(l.scale, scale, 1e-9);
+    EXPECT_EQ(l.image.cols, 256);
+    EXPECT_EQ(l.image.rows, static_cast<int>(std::lround(128 / scale)));
+    for (int d = -l.reach; d <= l.reach; ++d) {
+      EXPECT_EQ(l.column(d), static_cast<int>(std::lround(d * scale)));
     }
   }
-  std::printf("level-0 keypoints brought within 16 columns of the seam: %zu\n", at_seam);
-  EXPECT_GE(at_seam, 12U);
+  // A flat image has no corner.
+  EXPECT_TRUE(pyramid.detect().empty());
+}
+
+// The segment test is FAST's: without suppression, level 0 has cv::FAST's corners.
+TEST(CircularOrbPyramid, LevelZeroCornersAreFastCorners) {
+  ILC_SHARED_DATA_OR_SKIP(data);
+  const cv::Mat image = padColumnsCircular(kittiPanorama(0).intensity, 64, 64);
+  FastConfig fast;
+  fast.nonmax_suppression = false;
+  const OrbConfig o;
+  const CircularOrbPyramid pyramid(image, o, fast);
+  const CircularOrbPyramid::Level& l0 = pyramid.levels().front();
+  const int margin = l0.column(l0.reach);
+  std::set<std::pair<int, int>> ours;
+  for (const cv::KeyPoint& k : pyramid.detect()) {
+    if (k.octave == 0) ours.emplace(static_cast<int>(k.pt.x), static_cast<int>(k.pt.y));
+  }
+  std::vector<cv::KeyPoint> theirs;
+  cv::FAST(image, theirs, fast.threshold, false);
+  std::set<std::pair<int, int>> expected;
+  for (const cv::KeyPoint& k : theirs) {
+    const int x = static_cast<int>(k.pt.x);
+    const int y = static_cast<int>(k.pt.y);
+    if (y >= o.edge_threshold && y < image.rows - o.edge_threshold && x >= margin &&
+        x < image.cols - margin) {
+      expected.emplace(x, y);
+    }
+  }
+  std::printf("level-0 FAST corners: %zu here, %zu by cv::FAST\n", ours.size(), expected.size());
+  EXPECT_GT(expected.size(), 1000U);
+  EXPECT_EQ(ours, expected);
+}
+
+// A level-0 patch is the image itself, so its descriptor is cv::ORB's for the same keypoint and
+// angle, and its Harris response is cv::ORB's. (Compared where the patch stays inside the image:
+// above and below it cv::ORB reflects an image it has already bordered.)
+TEST(CircularOrbPyramid, LevelZeroMatchesCvOrb) {
+  ILC_SHARED_DATA_OR_SKIP(data);
+  cv::Mat rows_x2;
+  cv::resize(kittiPanorama(0).intensity, rows_x2, cv::Size(1024, 128), 0.0, 0.0, cv::INTER_LINEAR);
+  const cv::Mat image = padColumnsCircular(rows_x2, 64, 64);
+  const OrbConfig o;
+  const CircularOrbPyramid pyramid(image, o, FastConfig{});
+  const int reach = pyramid.levels().front().reach;
+  std::vector<cv::KeyPoint> level0;
+  for (const cv::KeyPoint& k : pyramid.detect()) {
+    if (k.octave == 0 && k.pt.y >= static_cast<float>(reach) &&
+        k.pt.y < static_cast<float>(image.rows - reach)) {
+      level0.push_back(k);
+    }
+  }
+  ASSERT_GT(level0.size(), 200U);
+  const cv::Ptr<cv::ORB> describer = CircularOrbPyramid::createDescriber(o);
+  std::vector<cv::KeyPoint> described = level0;
+  const cv::Mat ours = pyramid.describe(described, *describer);
+  ASSERT_EQ(ours.rows, static_cast<int>(level0.size()));
+  const cv::Ptr<cv::ORB> cv_orb = cv::ORB::create(1 << 20, 1.2f, 1, o.edge_threshold, 0, 2,
+                                                  cv::ORB::HARRIS_SCORE, o.patch_size, 40);
+  std::vector<cv::KeyPoint> same = described;
+  cv::Mat theirs;
+  cv_orb->compute(image, same, theirs);
+  ASSERT_EQ(same.size(), described.size());
+  EXPECT_EQ(cv::norm(ours, theirs, cv::NORM_HAMMING), 0.0);
+  // cv::ORB's own detections at level 0 carry its Harris responses.
+  std::vector<cv::KeyPoint> detected;
+  cv_orb->detect(image, detected);
+  std::map<std::pair<int, int>, float> response;
+  for (const cv::KeyPoint& k : detected) {
+    response[{static_cast<int>(k.pt.x), static_cast<int>(k.pt.y)}] = k.response;
+  }
+  std::size_t compared = 0;
+  for (const cv::KeyPoint& k : level0) {
+    const auto it = response.find({static_cast<int>(k.pt.x), static_cast<int>(k.pt.y)});
+    if (it == response.end()) continue;
+    ++compared;
+    EXPECT_NEAR(k.response, it->second, 1e-4 * std::fabs(it->second) + 1e-12);
+  }
+  std::printf("Harris responses compared with cv::ORB: %zu\n", compared);
+  EXPECT_GT(compared, 200U);
 }
 
 }  // namespace

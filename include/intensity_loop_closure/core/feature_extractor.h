@@ -42,7 +42,14 @@ struct FastConfig {
   bool nonmax_suppression = true;  ///< keep only local maxima of the corner score
 };
 
-/// @brief ORB (Rublee et al. 2011) as cv::ORB; Table I: 300 features, 1.2, 8 levels, edge 15.
+/// @brief How the ORB extractor builds its scale pyramid.
+enum class OrbPyramid {
+  kCircular,  ///< levels at full column resolution, read with scaled column offsets: a yaw
+              ///< rotation by whole columns shifts the keypoints and keeps their descriptors
+  kOpenCv,    ///< cv::ORB's own pyramid (each level resized by 1/1.2^k)
+};
+
+/// @brief ORB (Rublee et al. 2011); Table I: 300 features, 1.2, 8 levels, edge 15.
 struct OrbConfig {
   int features = 300;         ///< keypoints kept (by Harris response)
   float scale_factor = 1.2f;  ///< pyramid decimation ratio, more than 1
@@ -50,6 +57,7 @@ struct OrbConfig {
   int edge_threshold = 15;    ///< pixels at each pyramid level where no keypoint is placed
   int patch_size = 31;        ///< pixels, side of the patch of the orientation and of BRIEF
   bool harris_score = true;   ///< rank by Harris response (false: FAST score)
+  OrbPyramid pyramid = OrbPyramid::kOpenCv;  ///< kCircular: see CircularOrbPyramid
 };
 
 /// @brief BRISK (Leutenegger et al. 2011) as cv::BRISK; Table I: threshold 30, 3 octaves, 1.
@@ -187,6 +195,8 @@ class FeatureExtractor {
     cv::Mat image;         ///< CV_8UC1
     cv::Mat detect_mask;   ///< CV_8UC1, 255 where a keypoint may be placed
     int content_rows = 0;  ///< rows holding the (upsampled) panorama; rows below are padding
+    /// What detect() leaves for describe() on the same image (the extractor's own type).
+    mutable std::shared_ptr<const void> state;
   };
 
   /// @brief Detects keypoints on the prepared image (every one: the strongest are chosen once
@@ -229,5 +239,8 @@ std::string toString(KeypointDetector detector);
 /// @brief Parses "auto", "dense", "superpoint".
 LearnedConvention parseLearnedConvention(const std::string& text);
 std::string toString(LearnedConvention convention);
+/// @brief Parses "circular", "opencv".
+OrbPyramid parseOrbPyramid(const std::string& text);
+std::string toString(OrbPyramid pyramid);
 
 }  // namespace ilc

@@ -20,6 +20,10 @@ namespace ilc {
 /// level, the strongest Harris responses), and only those are described. (cv::ORB also
 /// pre-selects twice the share by FAST score before computing Harris; that step is dropped.)
 ///
+/// OrbConfig::pyramid selects the pyramid: cv::ORB's (the default), or CircularOrbPyramid, whose
+/// keypoints and descriptors on every level follow a circular column shift exactly (cv::ORB's
+/// upper levels do not: they are resampled with another phase).
+///
 /// On a 64-row panorama the paper's settings cannot give 300 keypoints: the levels whose image
 /// is shorter than 2 x edge threshold rows are empty, and OpenCV gives each level a fixed share
 /// of the budget. FeatureConfig::vertical_upsample = 2 (or fewer levels) is the remedy; the
@@ -46,7 +50,8 @@ class OrbExtractor : public FeatureExtractor {
                                   std::vector<std::size_t> order) const override;
 
  private:
-  cv::Ptr<cv::ORB> orb_;
+  cv::Ptr<cv::ORB> orb_;        // OrbPyramid::kOpenCv
+  cv::Ptr<cv::ORB> describer_;  // OrbPyramid::kCircular: BRIEF of the level patches
 };
 
 }  // namespace ilc
