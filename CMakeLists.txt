@@ -157,8 +157,8 @@ ilc_target_warnings(ilc_io)
 set(ILC_SHARED_DATA_DEFAULT "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data")
 set(ILC_SHARED_MODELS_DEFAULT "${CMAKE_CURRENT_SOURCE_DIR}/../shared/models")
 
-# Test support: locating ../shared/data (or $ILC_DATA_DIR) and loading real scans.
-add_library(ilc_test_support STATIC test/support/test_data.cpp)
+# Test support: locating ../shared/data (or $ILC_DATA_DIR), loading real scans, running programs.
+add_library(ilc_test_support STATIC test/support/test_data.cpp test/support/command.cpp)
 target_include_directories(ilc_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/test/support)
 target_link_libraries(ilc_test_support PUBLIC ilc_io)
 target_compile_definitions(ilc_test_support PRIVATE

@@ -6,6 +6,9 @@
 #include <numeric>
 #include <stdexcept>
 #include <string>
+#include <vector>
+
+#include "intensity_loop_closure/core/panorama.h"
 
 namespace ilc {
 namespace {
@@ -51,6 +54,32 @@ cv::Mat shiftColumnsCircular(const cv::Mat& image, int shift) {
   // Column c of the result is column c - s of the input: a padding of s columns, then the
   // first W columns.
   return padColumnsCircular(image, s, 0).colRange(0, image.cols).clone();
+}
+
+int canonicalColumnOffset(const cv::Mat& intensity, const cv::Mat& mask) {
+  if (intensity.empty() || intensity.type() != CV_8UC1) {
+    throw std::invalid_argument("canonicalColumnOffset: the intensity must be CV_8UC1");
+  }
+  const int w = intensity.cols;
+  std::vector<double> sums(static_cast<std::size_t>(w), 0.0);
+  for (int r = 0; r < intensity.rows; ++r) {
+    const uint8_t* v = intensity.ptr<uint8_t>(r);
+    const uint8_t* m = mask.empty() ? nullptr : mask.ptr<uint8_t>(r);
+    for (int c = 0; c < w; ++c) {
+      if (m == nullptr || m[c] != kPixelEmpty) sums[static_cast<std::size_t>(c)] += v[c];
+    }
+  }
+  // F1 = sum_x c(x) exp(-2 pi i x / W); shifting by s turns its phase by -2 pi s / W.
+  double re = 0.0;
+  double im = 0.0;
+  for (int c = 0; c < w; ++c) {
+    const double a = 2.0 * M_PI * c / w;
+    re += sums[static_cast<std::size_t>(c)] * std::cos(a);
+    im -= sums[static_cast<std::size_t>(c)] * std::sin(a);
+  }
+  if (std::hypot(re, im) < 1e-9) return 0;
+  const double offset = -std::atan2(im, re) * w / (2.0 * M_PI);
+  return positiveModulo(static_cast<int>(std::lround(offset)), w);
 }
 
 float circularColumnDistance(float a, float b, int width) {

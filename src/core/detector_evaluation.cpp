@@ -43,7 +43,7 @@ bool sameFeatures(const FeatureConfig& a, const FeatureConfig& b) {
   };
   const auto learned = [](const LearnedConfig& l) {
     return std::tie(l.model_path, l.convention, l.min_probability, l.max_features, l.nms_radius,
-                    l.border, l.input_multiple, l.cell_size);
+                    l.border, l.input_multiple, l.cell_size, l.align_columns);
   };
   return a.type == b.type && fast(a.fast) == fast(b.fast) && orb(a.orb) == orb(b.orb) &&
          brisk(a.brisk) == brisk(b.brisk) && surf(a.surf) == surf(b.surf) &&

@@ -175,6 +175,25 @@ Features FeatureExtractor::extract(const cv::Mat& intensity, const cv::Mat& mask
                                 "intensity's size " +
                                 std::to_string(rows) + "x" + std::to_string(cols));
   }
+  if (!alignsColumns()) return extractAligned(intensity, mask, points);
+  // Extract from the panorama rolled to its canonical column, then move the keypoints back.
+  const int roll = canonicalColumnOffset(intensity, mask);
+  if (roll == 0) return extractAligned(intensity, mask, points);
+  Features f =
+      extractAligned(shiftColumnsCircular(intensity, -roll), shiftColumnsCircular(mask, -roll),
+                     shiftColumnsCircular(points, -roll));
+  const auto width = static_cast<float>(cols);
+  for (Keypoint& k : f.keypoints) {
+    k.pixel.x += static_cast<float>(roll);
+    if (k.pixel.x >= width - 0.5f) k.pixel.x -= width;
+  }
+  return f;
+}
+
+Features FeatureExtractor::extractAligned(const cv::Mat& intensity, const cv::Mat& mask,
+                                          const cv::Mat& points) const {
+  const int rows = intensity.rows;
+  const int cols = intensity.cols;
 
   // 1. Vertical upsampling (the ORB remedy; 1 = off).
   const int up = config_.vertical_upsample;

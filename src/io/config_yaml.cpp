@@ -220,10 +220,9 @@ FeatureConfig featureConfigFromYaml(const YAML::Node& node, const std::string& b
   }
   if (const YAML::Node n = node["orb"]) {
     const std::string q = p + "orb.";
-    rejectUnknownKeys(
-        n, q,
-        {"features", "scale_factor", "levels", "edge_threshold", "patch_size", "harris_score",
-         "pyramid"});
+    rejectUnknownKeys(n, q,
+                      {"features", "scale_factor", "levels", "edge_threshold", "patch_size",
+                       "harris_score", "pyramid"});
     readKey(n, q, "features", c.orb.features);
     readKey(n, q, "scale_factor", c.orb.scale_factor);
     readKey(n, q, "levels", c.orb.levels);
@@ -254,15 +253,16 @@ FeatureConfig featureConfigFromYaml(const YAML::Node& node, const std::string& b
   }
   if (const YAML::Node n = node["learned"]) {
     const std::string q = p + "learned.";
-    rejectUnknownKeys(
-        n, q,
-        {"min_probability", "max_features", "nms_radius", "border", "input_multiple", "cell_size"});
+    rejectUnknownKeys(n, q,
+                      {"min_probability", "max_features", "nms_radius", "border", "input_multiple",
+                       "cell_size", "align_columns"});
     readKey(n, q, "min_probability", c.learned.min_probability);
     readKey(n, q, "max_features", c.learned.max_features);
     readKey(n, q, "nms_radius", c.learned.nms_radius);
     readKey(n, q, "border", c.learned.border);
     readKey(n, q, "input_multiple", c.learned.input_multiple);
     readKey(n, q, "cell_size", c.learned.cell_size);
+    readKey(n, q, "align_columns", c.learned.align_columns);
   }
   std::string model;
   readKey(node, p, "model", model);

@@ -5,6 +5,7 @@
 #include <opencv2/core.hpp>
 
 #include "intensity_loop_closure/core/circular_padding.h"
+#include "intensity_loop_closure/core/panorama.h"
 
 namespace ilc {
 namespace {
@@ -95,6 +96,31 @@ TEST(CircularPadding, DeduplicationKeepsTheStrongestPerOctave) {
   const std::vector<std::size_t> kept = deduplicateCircular(k, 100, 0.75f);
   EXPECT_EQ(kept, (std::vector<std::size_t>{1, 2, 3, 4}));
   EXPECT_TRUE(deduplicateCircular({}, 100, 0.75f).empty());
+}
+
+TEST(CircularPadding, CanonicalOffsetMovesWithTheImage) {
+  cv::Mat image(16, 360, CV_8UC1);
+  cv::RNG rng(7);
+  rng.fill(image, cv::RNG::UNIFORM, 0, 256);
+  cv::Mat mask(16, 360, CV_8UC1, cv::Scalar(kPixelMeasured));
+  mask.colRange(100, 140).setTo(kPixelEmpty);
+  const int r = canonicalColumnOffset(image, mask);
+  ASSERT_GE(r, 0);
+  ASSERT_LT(r, 360);
+  const cv::Mat aligned = shiftColumnsCircular(image, -r);
+  for (int shift : {1, 2, 7, 64, 179, 180, 359, -5}) {
+    const cv::Mat shifted = shiftColumnsCircular(image, shift);
+    const int rs = canonicalColumnOffset(shifted, shiftColumnsCircular(mask, shift));
+    EXPECT_EQ(rs, ((r + shift) % 360 + 360) % 360) << shift;
+    // Rolled back by its own offset, every shifted copy is the same image.
+    EXPECT_EQ(cv::norm(shiftColumnsCircular(shifted, -rs), aligned, cv::NORM_INF), 0.0) << shift;
+  }
+  // The empty pixels do not count: changing them leaves the offset alone.
+  cv::Mat other = image.clone();
+  other.colRange(100, 140).setTo(0);
+  EXPECT_EQ(canonicalColumnOffset(other, mask), r);
+  // No first harmonic (constant columns): 0.
+  EXPECT_EQ(canonicalColumnOffset(cv::Mat(4, 64, CV_8UC1, cv::Scalar(9)), cv::Mat()), 0);
 }
 
 }  // namespace

@@ -468,16 +468,18 @@ TEST_P(RealPanoramas, CircularShiftGivesTheSameFeaturesShifted) {
   for (int frame : {0, 3, 15}) {
     const Panorama p = kittiPanorama(frame);
     const Features a = extractor_->extract(p);
-    const Features b = extractor_->extract(shiftPanorama(p, e.seam_shift));
-    const double scale = e.type == ExtractorType::kOrb ? 1.2 : 1.0;
-    const SeamResult r =
-        compareShifted(a, b, e.seam_shift, e.seam_tolerance, scale, e.seam_max_distance);
-    std::printf("%s frame %d shift %d: same %.3f (position %.3f), %zu near the seam\n",
-                extractor_->name().c_str(), frame, e.seam_shift, r.same, r.same_position,
-                r.near_seam);
-    worst = std::min(worst, r.same);
-    worst_position = std::min(worst_position, r.same_position);
-    near_seam += r.near_seam;
+    // The expectation's shift, and an odd and a half-turn one.
+    for (int shift : {e.seam_shift, 1, 513}) {
+      const Features b = extractor_->extract(shiftPanorama(p, shift));
+      const double scale = e.type == ExtractorType::kOrb ? 1.2 : 1.0;
+      const SeamResult r =
+          compareShifted(a, b, shift, e.seam_tolerance, scale, e.seam_max_distance);
+      std::printf("%s frame %d shift %d: same %.3f (position %.3f), %zu near the seam\n",
+                  extractor_->name().c_str(), frame, shift, r.same, r.same_position, r.near_seam);
+      worst = std::min(worst, r.same);
+      worst_position = std::min(worst_position, r.same_position);
+      near_seam += r.near_seam;
+    }
   }
   EXPECT_GE(worst_position, e.min_seam_position);
   EXPECT_GE(worst, e.min_seam_same);
@@ -523,7 +525,7 @@ INSTANTIATE_TEST_SUITE_P(Extractors, RealPanoramas,
                                            RealExpectation{ExtractorType::kSurf, kCv, 850, 1500,
                                                            337, 1e-3, 1e-3, 0.99, 0.99, 0.58, 0.2},
                                            RealExpectation{ExtractorType::kLearned, kCv, 300, 300,
-                                                           64, 1.0, 0.1, 0.95, 0.9, 0.35, 0.3}),
+                                                           337, 1.0, 0.1, 0.99, 0.99, 0.35, 0.3}),
                          [](const ::testing::TestParamInfo<RealExpectation>& info) {
                            const bool circular = info.param.type == ExtractorType::kOrb &&
                                                  info.param.pyramid == OrbPyramid::kCircular;

@@ -246,7 +246,10 @@ TEST(LearnedExtractor, SuperPointConventionFindsTheBrightPixelsAndSamplesTheirCe
   TempDir dir;
   const std::vector<ConvOutput> outputs = superPointOutputs();
   const std::string model = dir.write("superpoint_like.onnx", convModel(outputs, kCell));
-  const LearnedExtractor extractor(learnedConfig(model));
+  // The expected descriptors are sampled on the image's own 8-pixel cells: no column roll.
+  FeatureConfig c = learnedConfig(model);
+  c.learned.align_columns = false;
+  const LearnedExtractor extractor(c);
   EXPECT_EQ(extractor.convention(), LearnedConvention::kSuperPoint);
   EXPECT_EQ(extractor.descriptorFormat(), (DescriptorFormat{DescriptorKind::kFloat, kDims}));
 

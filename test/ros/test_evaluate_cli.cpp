@@ -2,10 +2,7 @@
 // and TUM ground truth (FAST-ORB-HBST, with and without verification), the real KITTI 00 scans
 // with their camera poses and calibration, and the errors a user meets first.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
-#include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -15,32 +12,19 @@
 
 #include <nlohmann/json.hpp>
 
+#include "command.h"
 #include "test_data.h"
 
 namespace {
 
-struct Result {
-  int status = -1;
-  std::string out;
-};
+using Result = ilc::test::CommandResult;
 
 Result run(const std::string& args) {
-  Result r;
-  FILE* pipe = ::popen((std::string(ILC_BINARY) + " " + args + " 2>&1").c_str(), "r");
-  if (pipe == nullptr) return r;
-  std::array<char, 4096> buf{};
-  std::size_t n = 0;
-  while ((n = std::fread(buf.data(), 1, buf.size(), pipe)) > 0) r.out.append(buf.data(), n);
-  const int st = ::pclose(pipe);
-  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
+  return ilc::test::runCommand(std::string(ILC_BINARY) + " " + args);
 }
 
 std::string tempDir(const std::string& name) {
-  const std::string d =
-      ::testing::TempDir() + "/ilc_evalcli_" + std::to_string(::getpid()) + "_" + name;
-  std::filesystem::remove_all(d);
-  return d;
+  return ilc::test::freshTempDir("ilc_evalcli", name);
 }
 
 nlohmann::json readJson(const std::string& path) {

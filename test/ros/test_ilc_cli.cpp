@@ -1,10 +1,8 @@
 // The `ilc` program as a user runs it: arguments in, JSON and files out, clear errors.
 #include <gtest/gtest.h>
 
-#include <sys/wait.h>
 #include <unistd.h>
 
-#include <array>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -12,27 +10,16 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "command.h"
 #include "intensity_loop_closure/core/loop_detector.h"
 #include "test_data.h"
 
 namespace {
 
-struct Result {
-  int status = -1;
-  std::string out;  // stdout and stderr
-};
+using Result = ilc::test::CommandResult;
 
 Result ilc(const std::string& args) {
-  Result run;
-  const std::string cmd = std::string(ILC_BINARY) + " " + args + " 2>&1";
-  FILE* pipe = ::popen(cmd.c_str(), "r");
-  if (pipe == nullptr) return run;
-  std::array<char, 4096> buf{};
-  std::size_t n = 0;
-  while ((n = std::fread(buf.data(), 1, buf.size(), pipe)) > 0) run.out.append(buf.data(), n);
-  const int st = ::pclose(pipe);
-  run.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return run;
+  return ilc::test::runCommand(std::string(ILC_BINARY) + " " + args);
 }
 
 nlohmann::json lastJson(const Result& run) {

@@ -1,45 +1,26 @@
 // `ilc simulate` as a user runs it: a short drive, its bag, ground truth, KITTI folder, summary.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
-#include <array>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
 
 #include <nlohmann/json.hpp>
 
+#include "command.h"
 #include "intensity_loop_closure/core/sim_output.h"
 #include "intensity_loop_closure/io/kitti_reader.h"
 #include "intensity_loop_closure/ros/bag_reader.h"
 
 namespace {
 
-struct Result {
-  int status = -1;
-  std::string out;
-};
+using Result = ilc::test::CommandResult;
 
 Result run(const std::string& args) {
-  Result r;
-  FILE* pipe = ::popen((std::string(ILC_BINARY) + " " + args + " 2>&1").c_str(), "r");
-  if (pipe == nullptr) return r;
-  std::array<char, 4096> buf{};
-  std::size_t n = 0;
-  while ((n = std::fread(buf.data(), 1, buf.size(), pipe)) > 0) r.out.append(buf.data(), n);
-  const int st = ::pclose(pipe);
-  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
+  return ilc::test::runCommand(std::string(ILC_BINARY) + " " + args);
 }
 
-std::string tempDir(const std::string& name) {
-  const std::string d =
-      ::testing::TempDir() + "/ilc_simcli_" + std::to_string(::getpid()) + "_" + name;
-  std::filesystem::remove_all(d);
-  return d;
-}
+std::string tempDir(const std::string& name) { return ilc::test::freshTempDir("ilc_simcli", name); }
 
 TEST(SimulateCli, WritesABagGroundTruthAndAKittiFolder) {
   const std::string out = tempDir("vlp16");

@@ -18,6 +18,12 @@ cv::Mat padColumnsCircular(const cv::Mat& image, int left, int right);
 /// @brief Circular shift of the columns: column c of @p image goes to column (c + shift) mod W.
 cv::Mat shiftColumnsCircular(const cv::Mat& image, int shift);
 
+/// @brief A column offset r in [0, W) that moves with the image: for the image shifted by s
+/// columns it is r + s (mod W), so shiftColumnsCircular(image, -r) is the same image whatever
+/// the shift. r is the phase of the first circular harmonic of the column sums of the measured
+/// pixels (0 when that harmonic vanishes). @p mask: PixelState or empty (all measured).
+int canonicalColumnOffset(const cv::Mat& intensity, const cv::Mat& mask);
+
 /// @brief Distance in columns between two x positions on a circle of @p width columns.
 float circularColumnDistance(float a, float b, int width);
 

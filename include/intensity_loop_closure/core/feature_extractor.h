@@ -95,6 +95,10 @@ struct LearnedConfig {
   int border = 4;                 ///< rows at the top and bottom where no keypoint is placed
   int input_multiple = 32;        ///< the network input's height and width are padded to this
   int cell_size = 8;              ///< kSuperPoint: pixels per cell of the coarse outputs
+  /// Roll the panorama to canonicalColumnOffset() before inference (and the keypoints back):
+  /// a network is not shift-equivariant, so without it a yaw rotation by whole columns changes
+  /// its features (measured: 0.81-0.95 kept, depending on the shift).
+  bool align_columns = true;
 };
 
 /// @brief Everything that shapes the features of a panorama. The defaults are the paper's
@@ -220,8 +224,14 @@ class FeatureExtractor {
                                           std::vector<std::size_t> order) const;
   /// @brief The prepared image's height and width are padded to multiples of this (networks).
   virtual int inputMultiple() const { return 1; }
+  /// @brief Whether extract() rolls the panorama to canonicalColumnOffset() first (for
+  /// extractors that are not equivariant to column shifts).
+  virtual bool alignsColumns() const { return false; }
 
  private:
+  Features extractAligned(const cv::Mat& intensity, const cv::Mat& mask,
+                          const cv::Mat& points) const;
+
   FeatureConfig config_;
 };
 

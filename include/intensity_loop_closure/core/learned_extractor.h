@@ -37,6 +37,7 @@ class LearnedExtractor : public FeatureExtractor {
   int seamReach(int rows) const override;
   int maxFeatures() const override { return config().learned.max_features; }
   int inputMultiple() const override { return config().learned.input_multiple; }
+  bool alignsColumns() const override { return config().learned.align_columns; }
 
  private:
   /// Runs the network; returns the outputs in the order of output_names_.
