@@ -94,6 +94,7 @@ CircularOrbPyramid::CircularOrbPyramid(const cv::Mat& image, const OrbConfig& or
   const int reach = patchReach(orb);
   const int n = usableLevels(orb, image.rows);
   levels_.resize(static_cast<std::size_t>(n));
+  cv::Mat smoothed = image.clone();  // full rows, smoothed along the columns for level k
   for (int k = 0; k < n; ++k) {
     Level& l = levels_[static_cast<std::size_t>(k)];
     l.scale = std::pow(static_cast<double>(orb.scale_factor), k);
@@ -106,11 +107,13 @@ CircularOrbPyramid::CircularOrbPyramid(const cv::Mat& image, const OrbConfig& or
       l.image = image;
       continue;
     }
-    // Anti-aliasing along the columns for a decimation the stencil makes, then the rows.
-    const double sigma = std::sqrt(l.scale * l.scale - 1.0);
+    // Anti-aliasing along the columns for the decimation the stencil makes (sigma^2 = s^2 - 1
+    // in all, each level's smoothing made from the one before), then the rows, from the full
+    // image.
+    const double previous = levels_[static_cast<std::size_t>(k - 1)].scale;
+    const double sigma = std::sqrt(l.scale * l.scale - previous * previous);
     const int half = static_cast<int>(std::ceil(3.0 * sigma));
-    cv::Mat smoothed;
-    cv::GaussianBlur(image, smoothed, cv::Size(2 * half + 1, 1), sigma, 0.0,
+    cv::GaussianBlur(smoothed, smoothed, cv::Size(2 * half + 1, 1), sigma, 0.0,
                      cv::BORDER_REFLECT_101);
     cv::resize(smoothed, l.image, cv::Size(image.cols, levelRows(image.rows, l.scale)), 0.0, 0.0,
                cv::INTER_AREA);
