@@ -35,6 +35,8 @@ void BriskExtractor::detect(const PreparedImage& input,
   } else {
     fast_->detect(input.image, keypoints, input.detect_mask);
   }
+  // Without a budget nothing competes: describe() then describes the keypoints kept.
+  if (config().brisk.max_features == 0) return;
   // Describe now, so that only describable keypoints compete for the strongest places.
   cv::Mat descriptors;
   brisk_->compute(input.image, keypoints, descriptors);
@@ -52,8 +54,13 @@ void BriskExtractor::detect(const PreparedImage& input,
   keypoints = described_;
 }
 
-void BriskExtractor::describe(const PreparedImage& /*input*/, std::vector<cv::KeyPoint>& keypoints,
+void BriskExtractor::describe(const PreparedImage& input, std::vector<cv::KeyPoint>& keypoints,
                               cv::Mat& descriptors) const {
+  if (config().brisk.max_features == 0) {
+    // cv::BRISK drops the keypoints whose pattern leaves the image, and keeps the order.
+    brisk_->compute(input.image, keypoints, descriptors);
+    return;
+  }
   descriptors.create(static_cast<int>(keypoints.size()), 64, CV_8UC1);
   for (std::size_t i = 0; i < keypoints.size(); ++i) {
     const auto it = std::lower_bound(described_.begin(), described_.end(), keypoints[i], before);

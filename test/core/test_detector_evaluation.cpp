@@ -161,7 +161,7 @@ TEST_F(LockstepTest, SecondPassFindsItsTwinAndRetrievalDoesNotDependOnVerificati
     EXPECT_EQ(on[i].retrieved_match, off[i].retrieved_match);
     EXPECT_EQ(on[i].retrieval_score, off[i].retrieval_score);
     EXPECT_EQ(on[i].candidates, off[i].candidates);
-    EXPECT_EQ(off[i].timings.verification_ms < 0.05, true);
+    EXPECT_EQ(off[i].inliers, 0);  // nothing was verified (not a timing: timings vary)
     if (i < kScans) {
       EXPECT_FALSE(on[i].retrieved);  // everything earlier is inside the window
       continue;
