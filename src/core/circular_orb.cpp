@@ -116,7 +116,7 @@ CircularOrbPyramid::CircularOrbPyramid(const cv::Mat& image, const OrbConfig& or
     cv::GaussianBlur(smoothed, smoothed, cv::Size(2 * half + 1, 1), sigma, 0.0,
                      cv::BORDER_REFLECT_101);
     cv::resize(smoothed, l.image, cv::Size(image.cols, levelRows(image.rows, l.scale)), 0.0, 0.0,
-               cv::INTER_AREA);
+               cv::INTER_LINEAR);
     l.row_scale = static_cast<double>(image.rows) / static_cast<double>(l.image.rows);
   }
 }
@@ -148,8 +148,8 @@ void CircularOrbPyramid::detectLevel(int level, std::vector<cv::KeyPoint>& out) 
   const int t = fast_threshold_;
   cv::Mat1s score(rows, cols, static_cast<short>(0));
   std::vector<cv::Point> corners;
-  // An arc of nine holds one of any two opposite pixels, and two of the four compass ones.
-  // The first test runs over whole rows (the compiler vectorises it), the rest per pixel.
+  // An arc of nine holds one pixel of each pair of opposite ones (north-south, east-west).
+  // That test runs over whole rows (the compiler vectorises it), the rest per pixel.
   std::vector<uint8_t> maybe(static_cast<std::size_t>(c1 - c0));
   const auto tt = static_cast<uint8_t>(t);
   // Scores one row beyond the keypoints' rows too: corners there suppress weaker ones inside.
@@ -159,46 +159,51 @@ void CircularOrbPyramid::detectLevel(int level, std::vector<cv::KeyPoint>& out) 
     const uint8_t* centre = row + c0;
     const uint8_t* north = centre + offset[0];
     const uint8_t* south = centre + offset[8];
+    const uint8_t* east = centre + offset[4];
+    const uint8_t* west = centre + offset[12];
     for (int i = 0; i < c1 - c0; ++i) {
       const uint8_t v = centre[i];
       const uint8_t hi = v > 255 - tt ? uint8_t{255} : static_cast<uint8_t>(v + tt);
       const uint8_t lo = v < tt ? uint8_t{0} : static_cast<uint8_t>(v - tt);
-      const uint8_t most = std::max(north[i], south[i]);
-      const uint8_t least = std::min(north[i], south[i]);
-      maybe[static_cast<std::size_t>(i)] = static_cast<uint8_t>((most > hi) | (least < lo));
+      const uint8_t ns_most = std::max(north[i], south[i]);
+      const uint8_t ns_least = std::min(north[i], south[i]);
+      const uint8_t ew_most = std::max(east[i], west[i]);
+      const uint8_t ew_least = std::min(east[i], west[i]);
+      maybe[static_cast<std::size_t>(i)] = static_cast<uint8_t>(
+          ((ns_most > hi) & (ew_most > hi)) | ((ns_least < lo) & (ew_least < lo)));
     }
     for (int c = c0; c < c1; ++c) {
       if (maybe[static_cast<std::size_t>(c - c0)] == 0) continue;
       const uint8_t* p = row + c;
-      const int hi = *p + t;
-      const int lo = *p - t;
-      const int n = p[offset[0]];
-      const int s = p[offset[8]];
-      const int e = p[offset[4]];
-      const int w = p[offset[12]];
-      if ((n > hi) + (e > hi) + (s > hi) + (w > hi) < 2 &&
-          (n < lo) + (e < lo) + (s < lo) + (w < lo) < 2) {
-        continue;
-      }
-      std::array<int, 16> d{};
+      // The circle twice over, so that every arc of nine is contiguous.
+      std::array<int, 32> d{};
       uint32_t bright = 0;
       uint32_t dark = 0;
       for (std::size_t i = 0; i < 16; ++i) {
         d[i] = p[offset[i]] - *p;
+        d[i + 16] = d[i];
         bright |= static_cast<uint32_t>(d[i] > t) << i;
         dark |= static_cast<uint32_t>(d[i] < -t) << i;
       }
       if (!hasArc(bright) && !hasArc(dark)) continue;
-      // The score: the largest threshold at which the pixel is still a corner.
+      // The score: the largest threshold at which the pixel is still a corner, i.e. the best
+      // arc's weakest difference: minima and maxima over runs of 2, then 4, then 4 + 4 + 1.
+      std::array<int, 32> lo2{};
+      std::array<int, 32> hi2{};
+      for (std::size_t i = 0; i + 1 < 25; ++i) {
+        lo2[i] = std::min(d[i], d[i + 1]);
+        hi2[i] = std::max(d[i], d[i + 1]);
+      }
+      std::array<int, 32> lo4{};
+      std::array<int, 32> hi4{};
+      for (std::size_t i = 0; i + 3 < 25; ++i) {
+        lo4[i] = std::min(lo2[i], lo2[i + 2]);
+        hi4[i] = std::max(hi2[i], hi2[i + 2]);
+      }
       int best = 0;
       for (std::size_t start = 0; start < 16; ++start) {
-        int arc_lo = 255;
-        int arc_hi = -255;
-        for (std::size_t i = 0; i < static_cast<std::size_t>(kArc); ++i) {
-          const int x = d[(start + i) & 15U];
-          arc_lo = std::min(arc_lo, x);
-          arc_hi = std::max(arc_hi, x);
-        }
+        const int arc_lo = std::min(std::min(lo4[start], lo4[start + 4]), d[start + 8]);
+        const int arc_hi = std::max(std::max(hi4[start], hi4[start + 4]), d[start + 8]);
         best = std::max(best, std::max(arc_lo, -arc_hi));
       }
       if (best > t) {

@@ -504,14 +504,14 @@ TEST_P(RealPanoramas, RepeatableUnderASmallViewpointChange) {
 }
 
 // Bounds: measured on frames 0-5 and 15 with the committed hdl64e preset (the test prints the
-// figures), then widened. Counts: ORB 171-197 (circular pyramid 163-193), BRISK 615-801, SURF
+// figures), then widened. Counts: ORB 171-197 (circular pyramid 182-203), BRISK 615-801, SURF
 // 1025-1301, learned 300. Seam, worst of 3 frames (position / same descriptor): ORB 0.904 /
 // 0.809 (cv::ORB's levels are resampled with another phase after a shift: level 0 alone is
 // exact), ORB with the circular pyramid 1.000 / 0.989 (exact on every level, see
 // test_orb_extractor; the nearest keypoint is sometimes one of another level at the same
 // pixel), BRISK and SURF 1.000 / 0.998, learned 0.967 / 0.923 (shift 64, a multiple of the
 // network's stride; the model itself is not shift-equivariant otherwise). Repeatability, mean
-// of 3 frames (re-detected / matched): ORB 0.636 / 0.383 (circular 0.649 / 0.403), BRISK
+// of 3 frames (re-detected / matched): ORB 0.636 / 0.383 (circular 0.644 / 0.404), BRISK
 // 0.634 / 0.305, SURF 0.662 / 0.237, learned 0.409 / 0.348.
 constexpr OrbPyramid kCv = OrbPyramid::kOpenCv;
 INSTANTIATE_TEST_SUITE_P(Extractors, RealPanoramas,

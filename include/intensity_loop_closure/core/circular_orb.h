@@ -11,11 +11,11 @@
 /// Here every level keeps the full column resolution: level k is the image smoothed along the
 /// columns (Gaussian, sigma = sqrt(s^2 - 1) in all for scale s = 1.2^k, the anti-aliasing a 1/s
 /// decimation needs; each level's smoothing continues the one before) and decimated along the
-/// rows only (rows do not move under yaw). FAST's circle, the non-maximum suppression, the
-/// Harris window, the orientation and the BRIEF patch read it with column offsets round(d * s)
-/// for level-pixel offsets d. Every step then depends only on pixels at fixed offsets from the
-/// keypoint's column, so a whole-pixel column shift of the image shifts the keypoints and
-/// leaves their descriptors bit for bit the same.
+/// rows only, by linear interpolation as cv::ORB does (rows do not move under yaw). FAST's circle,
+/// the non-maximum suppression, the Harris window, the orientation and the BRIEF patch read it with
+/// column offsets round(d * s) for level-pixel offsets d. Every step then depends only on pixels at
+/// fixed offsets from the keypoint's column, so a whole-pixel column shift of the image shifts the
+/// keypoints and leaves their descriptors bit for bit the same.
 ///
 /// The BRIEF bits are cv::ORB's own: each keypoint's level patch is copied into a mosaic and
 /// described by cv::ORB with the keypoint's orientation, so the descriptors are ORB
