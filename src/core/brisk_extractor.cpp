@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <memory>
 #include <stdexcept>
 
 namespace ilc {
@@ -19,6 +20,13 @@ DescriptorFormat BriskExtractor::descriptorFormat() const {
 }
 
 namespace {
+
+// What detect() leaves for describe() when keypoints compete for a budget: the described
+// keypoints sorted by (y, x, octave), and row i of descriptors for keypoint i.
+struct Described {
+  std::vector<cv::KeyPoint> keypoints;
+  cv::Mat descriptors;
+};
 
 bool before(const cv::KeyPoint& a, const cv::KeyPoint& b) {
   if (a.pt.y != b.pt.y) return a.pt.y < b.pt.y;
@@ -44,14 +52,18 @@ void BriskExtractor::detect(const PreparedImage& input,
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
   std::sort(order.begin(), order.end(),
             [&](std::size_t a, std::size_t b) { return before(keypoints[a], keypoints[b]); });
-  described_.resize(order.size());
-  descriptors_.create(static_cast<int>(order.size()), descriptors.cols, descriptors.type());
+  auto described = std::make_shared<Described>();
+  described->keypoints.resize(order.size());
+  described->descriptors.create(static_cast<int>(order.size()), descriptors.cols,
+                                descriptors.type());
   for (std::size_t n = 0; n < order.size(); ++n) {
-    described_[n] = keypoints[order[n]];
-    std::memcpy(descriptors_.ptr(static_cast<int>(n)), descriptors.ptr(static_cast<int>(order[n])),
+    described->keypoints[n] = keypoints[order[n]];
+    std::memcpy(described->descriptors.ptr(static_cast<int>(n)),
+                descriptors.ptr(static_cast<int>(order[n])),
                 static_cast<std::size_t>(descriptors.cols));
   }
-  keypoints = described_;
+  keypoints = described->keypoints;
+  input.state = described;
 }
 
 void BriskExtractor::describe(const PreparedImage& input, std::vector<cv::KeyPoint>& keypoints,
@@ -61,18 +73,21 @@ void BriskExtractor::describe(const PreparedImage& input, std::vector<cv::KeyPoi
     brisk_->compute(input.image, keypoints, descriptors);
     return;
   }
+  const auto* described = static_cast<const Described*>(input.state.get());
+  if (described == nullptr) {
+    throw std::logic_error("brisk extractor: describe() without detect() on the same image");
+  }
+  const std::vector<cv::KeyPoint>& sorted = described->keypoints;
   descriptors.create(static_cast<int>(keypoints.size()), 64, CV_8UC1);
   for (std::size_t i = 0; i < keypoints.size(); ++i) {
-    const auto it = std::lower_bound(described_.begin(), described_.end(), keypoints[i], before);
-    if (it == described_.end() || before(keypoints[i], *it)) {
+    const auto it = std::lower_bound(sorted.begin(), sorted.end(), keypoints[i], before);
+    if (it == sorted.end() || before(keypoints[i], *it)) {
       throw std::logic_error("brisk extractor: describe() of a keypoint detect() did not return");
     }
-    const auto row = static_cast<int>(it - described_.begin());
-    std::memcpy(descriptors.ptr(static_cast<int>(i)), descriptors_.ptr(row), 64);
+    const auto row = static_cast<int>(it - sorted.begin());
+    std::memcpy(descriptors.ptr(static_cast<int>(i)), described->descriptors.ptr(row), 64);
     keypoints[i].angle = it->angle;
   }
-  described_.clear();
-  descriptors_.release();
 }
 
 int BriskExtractor::seamReach(int /*rows*/) const {

@@ -17,11 +17,14 @@ constexpr int kUnlimited = 1 << 22;
 
 OrbExtractor::OrbExtractor(const FeatureConfig& config) : FeatureExtractor(config) {
   const OrbConfig& o = config.orb;
+  if (o.pyramid == OrbPyramid::kCircular) {
+    describer_ = CircularOrbPyramid::createDescriber(o);
+    return;
+  }
   // Unlimited: each level keeps every corner (see retain()).
   orb_ = cv::ORB::create(kUnlimited, o.scale_factor, o.levels, o.edge_threshold, 0, 2,
                          o.harris_score ? cv::ORB::HARRIS_SCORE : cv::ORB::FAST_SCORE, o.patch_size,
                          config.fast.threshold);
-  describer_ = CircularOrbPyramid::createDescriber(o);
 }
 
 DescriptorFormat OrbExtractor::descriptorFormat() const {

@@ -29,11 +29,10 @@ class BriskExtractor : public FeatureExtractor {
 
  private:
   cv::Ptr<cv::BRISK> brisk_;
-  cv::Ptr<cv::FastFeatureDetector> fast_;
   // cv::BRISK drops the keypoints whose pattern leaves the image, which is only known once they
-  // are described: detect() describes them all, describe() looks the descriptors up.
-  mutable std::vector<cv::KeyPoint> described_;  // sorted by (y, x, octave)
-  mutable cv::Mat descriptors_;                  // row i describes described_[i]
+  // are described: with a budget, detect() describes them all and leaves the descriptors in
+  // PreparedImage::state for describe() to look up.
+  cv::Ptr<cv::FastFeatureDetector> fast_;
 };
 
 }  // namespace ilc

@@ -50,8 +50,8 @@ class OrbExtractor : public FeatureExtractor {
                                   std::vector<std::size_t> order) const override;
 
  private:
-  cv::Ptr<cv::ORB> orb_;        // OrbPyramid::kOpenCv
-  cv::Ptr<cv::ORB> describer_;  // OrbPyramid::kCircular: BRIEF of the level patches
+  cv::Ptr<cv::ORB> orb_;        // OrbPyramid::kOpenCv only
+  cv::Ptr<cv::ORB> describer_;  // OrbPyramid::kCircular only: BRIEF of the level patches
 };
 
 }  // namespace ilc
