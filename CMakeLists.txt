@@ -90,6 +90,7 @@ set(ILC_CORE_SOURCES
   src/core/orb_extractor.cpp
   src/core/circular_orb.cpp
   src/core/brisk_extractor.cpp
+  src/core/brisk_descriptor.cpp
   src/core/surf_descriptor.cpp
   src/core/fast_hessian_detector.cpp
   src/core/surf_extractor.cpp

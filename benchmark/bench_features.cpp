@@ -30,7 +30,7 @@ const ilc::Panorama& kittiPanorama(int rows) {
   return it->second;
 }
 
-enum Variant { kPaper, kUpsampled, kNativeDetector, kCircularPyramid };
+enum Variant { kPaper, kUpsampled, kNativeDetector, kCircularPyramid, kOpenCvBrisk };
 
 void extract(benchmark::State& state, ilc::ExtractorType type, Variant variant) {
   if (ilc::test::sharedDataDir().empty()) {
@@ -48,6 +48,7 @@ void extract(benchmark::State& state, ilc::ExtractorType type, Variant variant) 
   }
   if (variant == kUpsampled) config.vertical_upsample = 2;
   if (variant == kCircularPyramid) config.orb.pyramid = ilc::OrbPyramid::kCircular;
+  if (variant == kOpenCvBrisk) config.brisk.implementation = ilc::BriskImplementation::kOpenCv;
   if (variant == kNativeDetector) {
     config.brisk.detector = ilc::KeypointDetector::kNative;
     config.surf.detector = ilc::KeypointDetector::kNative;
@@ -69,6 +70,9 @@ void BM_FastOrbCircular(benchmark::State& s) {
   extract(s, ilc::ExtractorType::kOrb, kCircularPyramid);
 }
 void BM_FastBrisk(benchmark::State& s) { extract(s, ilc::ExtractorType::kBrisk, kPaper); }
+void BM_FastBriskOpenCv(benchmark::State& s) {
+  extract(s, ilc::ExtractorType::kBrisk, kOpenCvBrisk);
+}
 void BM_BriskNative(benchmark::State& s) {
   extract(s, ilc::ExtractorType::kBrisk, kNativeDetector);
 }
@@ -80,6 +84,7 @@ BENCHMARK(BM_FastOrb)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FastOrbUpsampled)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FastOrbCircular)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FastBrisk)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FastBriskOpenCv)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_BriskNative)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FastSurf)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_HessianSurf)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);

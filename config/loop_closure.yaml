@@ -14,6 +14,9 @@ features:
   # orb:                 # Table I: features 300, scale_factor 1.2, levels 8, edge_threshold 15
   #   pyramid: opencv    # opencv (cv::ORB's resized levels) | circular (levels keep every
   #                      # column: a yaw rotation by whole columns gives the same features)
+  # brisk:               # Table I: threshold 30, octaves 3, pattern_scale 1
+  #   implementation: ilc  # ilc (cv::BRISK's descriptor computed here, about 2x faster; 99.6 %
+  #                        # of the bits equal) | opencv (cv::BRISK::compute)
   # learned:             # min_probability 0.05, max_features 300 (Table I)
   #   align_columns: true  # roll the panorama to a canonical column before the network (which
   #                        # is not shift-equivariant) and the keypoints back

@@ -8,7 +8,8 @@
 
 namespace ilc {
 
-BriskExtractor::BriskExtractor(const FeatureConfig& config) : FeatureExtractor(config) {
+BriskExtractor::BriskExtractor(const FeatureConfig& config)
+    : FeatureExtractor(config), descriptor_(config.brisk.pattern_scale) {
   const BriskConfig& b = config.brisk;
   brisk_ = cv::BRISK::create(b.threshold, b.octaves, b.pattern_scale);
   fast_ = cv::FastFeatureDetector::create(config.fast.threshold, config.fast.nonmax_suppression,
@@ -47,7 +48,7 @@ void BriskExtractor::detect(const PreparedImage& input,
   if (config().brisk.max_features == 0) return;
   // Describe now, so that only describable keypoints compete for the strongest places.
   cv::Mat descriptors;
-  brisk_->compute(input.image, keypoints, descriptors);
+  compute(input.image, keypoints, descriptors);
   std::vector<std::size_t> order(keypoints.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
   std::sort(order.begin(), order.end(),
@@ -69,8 +70,9 @@ void BriskExtractor::detect(const PreparedImage& input,
 void BriskExtractor::describe(const PreparedImage& input, std::vector<cv::KeyPoint>& keypoints,
                               cv::Mat& descriptors) const {
   if (config().brisk.max_features == 0) {
-    // cv::BRISK drops the keypoints whose pattern leaves the image, and keeps the order.
-    brisk_->compute(input.image, keypoints, descriptors);
+    // Both implementations drop the keypoints whose pattern leaves the image, and keep the
+    // order.
+    compute(input.image, keypoints, descriptors);
     return;
   }
   const auto* described = static_cast<const Described*>(input.state.get());
@@ -87,6 +89,15 @@ void BriskExtractor::describe(const PreparedImage& input, std::vector<cv::KeyPoi
     const auto row = static_cast<int>(it - sorted.begin());
     std::memcpy(descriptors.ptr(static_cast<int>(i)), described->descriptors.ptr(row), 64);
     keypoints[i].angle = it->angle;
+  }
+}
+
+void BriskExtractor::compute(const cv::Mat& image, std::vector<cv::KeyPoint>& keypoints,
+                             cv::Mat& descriptors) const {
+  if (config().brisk.implementation == BriskImplementation::kIlc) {
+    descriptor_.compute(image, keypoints, descriptors);
+  } else {
+    brisk_->compute(image, keypoints, descriptors);
   }
 }
 

@@ -35,7 +35,8 @@ bool sameFeatures(const FeatureConfig& a, const FeatureConfig& b) {
                     o.harris_score, o.pyramid);
   };
   const auto brisk = [](const BriskConfig& k) {
-    return std::tie(k.detector, k.threshold, k.octaves, k.pattern_scale, k.max_features);
+    return std::tie(k.detector, k.threshold, k.octaves, k.pattern_scale, k.max_features,
+                    k.implementation);
   };
   const auto surf = [](const SurfConfig& f) {
     return std::tie(f.detector, f.hessian_threshold, f.octaves, f.octave_layers, f.upright,

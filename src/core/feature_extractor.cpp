@@ -362,6 +362,8 @@ const EnumName<LearnedConvention> kConventionNames[] = {
     {"superpoint", LearnedConvention::kSuperPoint}};
 const EnumName<OrbPyramid> kPyramidNames[] = {{"circular", OrbPyramid::kCircular},
                                               {"opencv", OrbPyramid::kOpenCv}};
+const EnumName<BriskImplementation> kBriskImplementationNames[] = {
+    {"ilc", BriskImplementation::kIlc}, {"opencv", BriskImplementation::kOpenCv}};
 
 }  // namespace
 
@@ -386,5 +388,12 @@ OrbPyramid parseOrbPyramid(const std::string& text) {
   return parseEnum(text, "ORB pyramid", kPyramidNames);
 }
 std::string toString(OrbPyramid pyramid) { return enumName(pyramid, kPyramidNames); }
+
+BriskImplementation parseBriskImplementation(const std::string& text) {
+  return parseEnum(text, "BRISK implementation", kBriskImplementationNames);
+}
+std::string toString(BriskImplementation implementation) {
+  return enumName(implementation, kBriskImplementationNames);
+}
 
 }  // namespace ilc

@@ -233,11 +233,13 @@ FeatureConfig featureConfigFromYaml(const YAML::Node& node, const std::string& b
   }
   if (const YAML::Node n = node["brisk"]) {
     const std::string q = p + "brisk.";
-    rejectUnknownKeys(n, q, {"threshold", "octaves", "pattern_scale", "max_features"});
+    rejectUnknownKeys(n, q,
+                      {"threshold", "octaves", "pattern_scale", "max_features", "implementation"});
     readKey(n, q, "threshold", c.brisk.threshold);
     readKey(n, q, "octaves", c.brisk.octaves);
     readKey(n, q, "pattern_scale", c.brisk.pattern_scale);
     readKey(n, q, "max_features", c.brisk.max_features);
+    readEnum(n, q, "implementation", &parseBriskImplementation, c.brisk.implementation);
   }
   if (const YAML::Node n = node["surf"]) {
     const std::string q = p + "surf.";

@@ -2,9 +2,14 @@
 
 #include <gtest/gtest.h>
 
+#include <bitset>
+#include <cmath>
 #include <cstdio>
 #include <set>
 
+#include <opencv2/features2d.hpp>
+
+#include "intensity_loop_closure/core/brisk_descriptor.h"
 #include "intensity_loop_closure/core/brisk_extractor.h"
 #include "intensity_loop_closure/core/panorama_builder.h"
 #include "test_data.h"
@@ -41,6 +46,20 @@ TEST(BriskExtractor, FastCornersAtFullResolutionWith512Bits) {
   const Features g = BriskExtractor(capped).extract(kittiPanorama(0));
   ASSERT_EQ(g.size(), 100U);
   EXPECT_EQ(g.keypoints[0].response, f.keypoints[0].response);
+  // cv::BRISK's own code keeps the same keypoints, and nearly the same bits.
+  FeatureConfig opencv = FeatureConfig::paperPreset(ExtractorType::kBrisk);
+  opencv.brisk.implementation = BriskImplementation::kOpenCv;
+  const Features h = BriskExtractor(opencv).extract(kittiPanorama(0));
+  ASSERT_EQ(h.size(), f.size());
+  std::size_t close = 0;
+  for (std::size_t i = 0; i < f.size(); ++i) {
+    ASSERT_EQ(h.keypoints[i].pixel, f.keypoints[i].pixel);
+    if (cv::norm(h.descriptors.row(static_cast<int>(i)), f.descriptors.row(static_cast<int>(i)),
+                 cv::NORM_HAMMING) <= 8) {
+      ++close;
+    }
+  }
+  EXPECT_GE(static_cast<double>(close), 0.95 * static_cast<double>(f.size()));
 }
 
 TEST(BriskExtractor, NativeDetectorFindsSeveralScales) {
@@ -59,6 +78,87 @@ TEST(BriskExtractor, NativeDetectorFindsSeveralScales) {
     EXPECT_LT(f.size(), 1500U);
     EXPECT_GE(octaves.size(), 2U);
     EXPECT_EQ(f.descriptors.cols, 64);
+  }
+}
+
+TEST(BriskDescriptor, HasCvBrisksPatternPairsAndBorders) {
+  const BriskDescriptor d(1.0f);
+  EXPECT_EQ(d.points(), 60);
+  EXPECT_EQ(d.shortPairs(), 512);
+  // FAST corners have size 7: scale index 0, whose outer ring (radius 9.18, sigma 1.87)
+  // reaches 12 pixels; BRISK keeps one more.
+  EXPECT_EQ(BriskDescriptor::scaleIndex(7.0f), 0);
+  EXPECT_EQ(d.border(0), 13);
+  EXPECT_EQ(BriskDescriptor::scaleIndex(12.0f), 10);
+  EXPECT_EQ(BriskDescriptor::scaleIndex(1000.0f), 63);
+  EXPECT_THROW(BriskDescriptor(0.0f), std::invalid_argument);
+}
+
+/// Our BRISK against cv::BRISK::compute on the FAST corners of real panoramas: the same
+/// keypoints kept, the same orientation and (up to the rounding of the smoothed intensities)
+/// the same bits.
+TEST(BriskDescriptor, AgreesWithCvBriskOnRealPanoramas) {
+  ILC_SHARED_DATA_OR_SKIP(data);
+  const cv::Ptr<cv::BRISK> reference = cv::BRISK::create(30, 3, 1.0f);
+  const BriskDescriptor ours(1.0f);
+  struct Case {
+    int frame;
+    bool native;  // BRISK's own scale-space keypoints (sizes 12-60) instead of FAST corners
+  };
+  for (const Case& c : {Case{0, false}, Case{15, false}, Case{0, true}, Case{15, true}}) {
+    const Panorama pano = kittiPanorama(c.frame);
+    cv::Mat image;
+    cv::copyMakeBorder(pano.intensity, image, 0, 0, 24, 24, cv::BORDER_WRAP);
+    std::vector<cv::KeyPoint> corners;
+    if (c.native) {
+      reference->detect(image, corners);
+    } else {
+      cv::FAST(image, corners, 40, true);
+    }
+    std::vector<cv::KeyPoint> a = corners;
+    std::vector<cv::KeyPoint> b = corners;
+    cv::Mat da;
+    cv::Mat db;
+    reference->compute(image, a, da);
+    ours.compute(image, b, db);
+    ASSERT_EQ(a.size(), b.size());
+    ASSERT_GT(a.size(), 300U);
+    std::size_t same_rotation = 0;
+    std::size_t same_bits = 0;
+    std::size_t identical = 0;
+    double worst_angle = 0.0;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      ASSERT_EQ(a[i].pt, b[i].pt);
+      double diff = std::fabs(a[i].angle - b[i].angle);
+      diff = std::min(diff, 360.0 - diff);
+      worst_angle = std::max(worst_angle, diff);
+      if (std::lround(a[i].angle * 1024.0 / 360.0) % 1024 ==
+          std::lround(b[i].angle * 1024.0 / 360.0) % 1024) {
+        ++same_rotation;
+      }
+      std::size_t bits = 0;
+      for (int byte = 0; byte < 64; ++byte) {
+        bits += 8 - std::bitset<8>(da.at<uint8_t>(static_cast<int>(i), byte) ^
+                                   db.at<uint8_t>(static_cast<int>(i), byte))
+                        .count();
+      }
+      same_bits += bits;
+      if (bits == 512) ++identical;
+    }
+    const double n = static_cast<double>(a.size());
+    std::printf(
+        "BRISK against cv::BRISK, frame %d, %s: %zu keypoints, same rotation step %.4f, worst "
+        "angle %.3f deg, bits equal %.5f, descriptors identical %.4f\n",
+        c.frame, c.native ? "BRISK keypoints" : "FAST corners", a.size(),
+        static_cast<double>(same_rotation) / n, worst_angle,
+        static_cast<double>(same_bits) / (512.0 * n), static_cast<double>(identical) / n);
+    // Measured: the same rotation step for 0.991-0.996, angles within 0.16 degrees, 0.996-0.997
+    // of the bits equal (the smoothed intensities are rounded differently: cv::BRISK sums in
+    // fixed point), 0.54-0.71 of the descriptors identical.
+    EXPECT_GE(static_cast<double>(same_rotation) / n, 0.99);
+    EXPECT_LT(worst_angle, 0.2);
+    EXPECT_GE(static_cast<double>(same_bits) / (512.0 * n), 0.995);
+    EXPECT_GE(static_cast<double>(identical) / n, 0.45);
   }
 }
 

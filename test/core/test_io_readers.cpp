@@ -173,6 +173,15 @@ TEST(DetectorSettings, KeysOverrideThePresetAndErrorsNameKeyValueAndAllowedValue
   EXPECT_NE(settingsError("{features: {orb: {pyramid: gauss}}}")
                 .find("ORB pyramid 'gauss' is not one of circular, opencv"),
             std::string::npos);
+  EXPECT_EQ(s.detector.features.brisk.implementation, BriskImplementation::kIlc);
+  EXPECT_EQ(
+      detectorSettingsFromYaml(
+          YAML::Load("{features: {extractor: brisk, brisk: {implementation: opencv}}}"), "test")
+          .detector.features.brisk.implementation,
+      BriskImplementation::kOpenCv);
+  EXPECT_NE(settingsError("{features: {brisk: {implementation: cuda}}}")
+                .find("BRISK implementation 'cuda' is not one of ilc, opencv"),
+            std::string::npos);
 
   EXPECT_EQ(settingsError("{top_k: 0}"),
             "test: invalid loop detector configuration:\n  top_k = 0 is not allowed (1 or more)");

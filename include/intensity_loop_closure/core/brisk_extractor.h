@@ -7,12 +7,15 @@
 
 #include <opencv2/features2d.hpp>
 
+#include "intensity_loop_closure/core/brisk_descriptor.h"
 #include "intensity_loop_closure/core/feature_extractor.h"
 
 namespace ilc {
 
-/// @brief cv::BRISK with FeatureConfig::brisk (Table I: threshold 30, 3 octaves, pattern scale
-/// 1) on FAST keypoints (FeatureConfig::fast, threshold 40). Descriptors: 64 bytes = 512 bits.
+/// @brief BRISK with FeatureConfig::brisk (Table I: threshold 30, 3 octaves, pattern scale 1) on
+/// FAST keypoints (FeatureConfig::fast, threshold 40) or on cv::BRISK's own detector. The
+/// descriptor (64 bytes = 512 bits) is cv::BRISK's, computed by BriskDescriptor (default) or by
+/// cv::BRISK::compute (BriskConfig::implementation).
 class BriskExtractor : public FeatureExtractor {
  public:
   explicit BriskExtractor(const FeatureConfig& config);
@@ -28,8 +31,13 @@ class BriskExtractor : public FeatureExtractor {
   int maxFeatures() const override { return config().brisk.max_features; }
 
  private:
-  cv::Ptr<cv::BRISK> brisk_;
-  // cv::BRISK drops the keypoints whose pattern leaves the image, which is only known once they
+  /// Describes with the configured implementation; drops the keypoints it cannot describe.
+  void compute(const cv::Mat& image, std::vector<cv::KeyPoint>& keypoints,
+               cv::Mat& descriptors) const;
+
+  BriskDescriptor descriptor_;
+  cv::Ptr<cv::BRISK> brisk_;  // its detector (kNative) and, with kOpenCv, its descriptor
+  // BRISK drops the keypoints whose pattern leaves the image, which is only known once they
   // are described: with a budget, detect() describes them all and leaves the descriptors in
   // PreparedImage::state for describe() to look up.
   cv::Ptr<cv::FastFeatureDetector> fast_;

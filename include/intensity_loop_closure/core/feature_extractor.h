@@ -49,6 +49,13 @@ enum class OrbPyramid {
   kOpenCv,    ///< cv::ORB's own pyramid (each level resized by 1/1.2^k)
 };
 
+/// @brief Which code computes the BRISK descriptor (both give cv::BRISK's pattern and bits).
+enum class BriskImplementation {
+  kIlc,     ///< BriskDescriptor: O(1) samples from an integral image, about 2x faster; bits
+            ///< equal to cv::BRISK's but for the rounding of near-equal intensities (0.3 %)
+  kOpenCv,  ///< cv::BRISK::compute
+};
+
 /// @brief ORB (Rublee et al. 2011); Table I: 300 features, 1.2, 8 levels, edge 15.
 struct OrbConfig {
   int features = 300;         ///< keypoints kept (by Harris response)
@@ -67,6 +74,7 @@ struct BriskConfig {
   int octaves = 3;             ///< octaves of BRISK's own detector (kNative only)
   float pattern_scale = 1.0f;  ///< scale of the sampling pattern
   int max_features = 0;        ///< keypoints kept by response, 0 = all
+  BriskImplementation implementation = BriskImplementation::kIlc;
 };
 
 /// @brief SURF (Bay et al. 2008), written here; Table I: Hessian threshold 400, 4 octaves,
@@ -252,5 +260,8 @@ std::string toString(LearnedConvention convention);
 /// @brief Parses "circular", "opencv".
 OrbPyramid parseOrbPyramid(const std::string& text);
 std::string toString(OrbPyramid pyramid);
+/// @brief Parses "ilc", "opencv".
+BriskImplementation parseBriskImplementation(const std::string& text);
+std::string toString(BriskImplementation implementation);
 
 }  // namespace ilc
