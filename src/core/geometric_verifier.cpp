@@ -26,6 +26,17 @@ int countInliers(const Eigen::Isometry3d& t, const std::vector<Eigen::Vector3d>&
   return n;
 }
 
+/// The MSAC cost of @p t (Torr & Zisserman 2000): sum over all pairs of min(e^2, max_sq), which
+/// rewards both support and precision.
+double truncatedCost(const Eigen::Isometry3d& t, const std::vector<Eigen::Vector3d>& src,
+                     const std::vector<Eigen::Vector3d>& dst, double max_sq) {
+  double cost = 0.0;
+  for (std::size_t i = 0; i < src.size(); ++i) {
+    cost += std::min(max_sq, (t * src[i] - dst[i]).squaredNorm());
+  }
+  return cost;
+}
+
 /// Every side of the triangle at least @p spread long, in both point sets.
 bool wellSpread(const std::vector<Eigen::Vector3d>& p, const int* s, double spread) {
   const double sq = spread * spread;
@@ -161,14 +172,22 @@ VerificationResult GeometricVerifier::verify(const std::vector<Eigen::Vector3d>&
     result.reason = "no consistent minimal set";
     return result;
   }
+  // Refinement: the least-squares fit on the inliers replaces the hypothesis of three points
+  // when it explains the pairs better by the MSAC cost, even if a pair or two then falls just
+  // outside the inlier distance. (Requiring that no inlier be lost kept the three-point
+  // hypothesis on most views 2 m away: 0.1-0.2 m off, against 0.03-0.09 m for the fit.)
   std::vector<int> inliers;
   countInliers(best_t, query, match, max_sq, &inliers);
+  double cost = truncatedCost(best_t, query, match, max_sq);
   for (int r = 0; r < config_.refine_iterations; ++r) {
     const Eigen::Isometry3d refined = fitRigid(query, match, inliers);
+    const double refined_cost = truncatedCost(refined, query, match, max_sq);
+    if (!(refined_cost < cost)) break;
     std::vector<int> again;
     countInliers(refined, query, match, max_sq, &again);
-    if (again.size() < inliers.size()) break;  // refinement must not lose support
+    if (again.size() < 3) break;
     best_t = refined;
+    cost = refined_cost;
     const bool same = again == inliers;
     inliers.swap(again);
     if (same) break;

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include <Eigen/Eigenvalues>
@@ -79,6 +80,39 @@ TEST(GeometricVerifier, RecoversAKnownTransformWithHalfTheCorrespondencesWrong) 
     EXPECT_GT(eig.eigenvalues().minCoeff(), 0.0);
     EXPECT_LT(r.covariance(0, 0), 1e-3);
   }
+}
+
+/// Noise comparable to the inlier distance (as with keypoints' 3D points seen from 2 m away):
+/// some true pairs fall outside 0.5 m whatever the transform, and the result must still be
+/// about as good as the least-squares fit on the true pairs, not the RANSAC hypothesis of three
+/// points.
+TEST(GeometricVerifier, RefinesToTheLeastSquaresFitWhenNoiseIsNearTheInlierDistance) {
+  const GeometricVerifier verifier{VerifierConfig{}};
+  double error = 0.0;
+  double oracle_error = 0.0;
+  const int runs = 40;
+  for (int seed = 1; seed <= runs; ++seed) {
+    const Eigen::Isometry3d truth = pose(0.1 * seed, 1.0, 0.0, 0.15 * seed - 3.0);
+    std::vector<Eigen::Vector3d> q, m;
+    makeCorrespondences(truth, 120, 0.4, 0.18, q, m, static_cast<uint32_t>(100 + seed));
+    const VerificationResult r = verifier.verify(q, m);
+    ASSERT_TRUE(r.accepted) << r.reason;
+    // The oracle: the fit on the pairs that are not outliers (their match is near truth * q).
+    std::vector<int> good;
+    for (int i = 0; i < static_cast<int>(q.size()); ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      if ((truth * q[k] - m[k]).norm() < 1.5) good.push_back(i);
+    }
+    const Eigen::Isometry3d oracle = fitRigid(q, m, good);
+    error += (r.transform.translation() - truth.translation()).norm() / runs;
+    oracle_error += (oracle.translation() - truth.translation()).norm() / runs;
+  }
+  std::printf("noise 0.18 m per axis: mean translation error %.4f m (least squares on the true "
+              "pairs: %.4f m)\n",
+              error, oracle_error);
+  // Measured: 0.036 m against 0.031 m; keeping the RANSAC hypothesis whenever the fit loses an
+  // inlier (the rule before) gave 0.040 m.
+  EXPECT_LT(error, 1.2 * oracle_error);
 }
 
 TEST(GeometricVerifier, RejectsUnrelatedCorrespondences) {

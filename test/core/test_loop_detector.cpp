@@ -108,8 +108,9 @@ TEST_F(LoopDetectorTest, RecoversTheDisplacementOfARealScanSeenFromAnotherPose) 
   struct Case {
     double x, y, yaw;
   };
-  // 1-3 m away, up to 180 degrees of yaw. Measured errors: 0.008-0.16 m, 0.02-0.37 degrees,
-  // 18-234 inliers.
+  // 1-3 m away, up to 180 degrees of yaw. Measured errors: 0-0.08 m (0.008-0.16 m before the
+  // verifier kept its least-squares refinement by the MSAC cost), 26-280 inliers; at 90 degrees
+  // (256 columns) the circular ORB pyramid gives the same keypoints and the error is 0.
   const Case cases[] = {{1.0, 0.0, 0.0},      {0.0, 0.0, 90.0},  {2.0, 0.0, 0.0},
                         {0.0, 2.0, 45.0},     {-2.0, 1.5, 90.0}, {3.0, 0.0, 180.0},
                         {-1.0, -2.5, -135.0}, {0.5, 1.0, -170.0}};
@@ -126,7 +127,7 @@ TEST_F(LoopDetectorTest, RecoversTheDisplacementOfARealScanSeenFromAnotherPose) 
     EXPECT_TRUE(lc.verified);
     EXPECT_GE(lc.inliers, 15);
     // transform = pose of the query sensor in the match sensor frame = the displacement.
-    EXPECT_LT(translationError(lc.transform, truth), 0.2);
+    EXPECT_LT(translationError(lc.transform, truth), 0.12);
     EXPECT_LT(rotationErrorDeg(lc.transform, truth), 2.0);
     EXPECT_GT(lc.covariance(0, 0), 0.0);
     EXPECT_LT(lc.covariance(0, 0), 0.01);
@@ -309,9 +310,14 @@ TEST_F(LoopDetectorTest, DatabasePersistsAcrossRunsAndSessions) {
     EXPECT_EQ(detector.session(), 2U);
     EXPECT_EQ(detector.keyframe(3).stamp, 3.0);
     ASSERT_TRUE(detector.keyframe(3).pose.has_value());
-    // Scan 6 is frame 0 seen from offset 2; the previous session's scans 0 and 3 show the same
-    // place and are not excluded by the window (it covers the current session only).
-    const DetectionResult r = detector.process(sequence().scans[6].view(), 6.0);
+    // Frame 0 seen from 0.3 m and 30 degrees away; the previous session's scans 0 and 3 show the
+    // same place and are not excluded by the window (it covers the current session only). (A
+    // view 1.4-2.5 m away, like scan 6, is retrieved or not by HBST's 25 bits depending on the
+    // keypoints: 8 of the 12 scans of the sequence are, with either ORB pyramid, but not the
+    // same 8. Retrieval across translation is measured on the simulated drive instead.)
+    const Eigen::Isometry3d pose = poseXYYaw(0.3, 0.0, 30.0);
+    const DetectionResult r =
+        detector.process(seenFrom(test::loadKittiScan(0), pose).view(), 6.0);
     EXPECT_EQ(r.session, 2U);
     EXPECT_EQ(r.keyframe_id, 6U);
     ASSERT_FALSE(r.loop_closures.empty());
@@ -319,7 +325,7 @@ TEST_F(LoopDetectorTest, DatabasePersistsAcrossRunsAndSessions) {
     EXPECT_TRUE(lc.match_id == 0U || lc.match_id == 3U) << lc.match_id;
     EXPECT_EQ(lc.match_session, 1U);
     EXPECT_EQ(lc.query_session, 2U);
-    const Eigen::Isometry3d truth = sequence().poses[lc.match_id].inverse() * sequence().poses[6];
+    const Eigen::Isometry3d truth = sequence().poses[lc.match_id].inverse() * pose;
     EXPECT_LT(translationError(lc.transform, truth), 0.2);
   }
   // Read-only: queries, never inserts.

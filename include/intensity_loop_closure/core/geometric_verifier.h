@@ -23,7 +23,8 @@ struct VerifierConfig {
   double min_inlier_ratio = 0.25;  ///< ... and at least this fraction of the correspondences
   double min_sample_spread = 0.5;  ///< metres: a minimal sample's points must span a triangle
                                    ///< with every side at least this long (no degenerate sets)
-  int refine_iterations = 3;       ///< re-fit on the inliers and re-collect them this often
+  int refine_iterations = 3;       ///< re-fit on the inliers and re-collect them at most this
+                                   ///< often, while the MSAC cost (sum of min(e^2, d^2)) falls
   uint32_t seed = 42;              ///< RANSAC sampling is deterministic for a seed
 
   /// @brief Problems naming the parameter, its value and the allowed range; empty when valid.
