@@ -30,7 +30,7 @@ const ilc::Panorama& kittiPanorama(int rows) {
   return it->second;
 }
 
-enum Variant { kPaper, kUpsampled, kNativeDetector, kCircularPyramid, kOpenCvBrisk };
+enum Variant { kPaper, kUpsampled, kNativeDetector, kOpenCvPyramid, kOpenCvBrisk };
 
 void extract(benchmark::State& state, ilc::ExtractorType type, Variant variant) {
   if (ilc::test::sharedDataDir().empty()) {
@@ -47,7 +47,7 @@ void extract(benchmark::State& state, ilc::ExtractorType type, Variant variant) 
     config.learned.model_path = models + "/alike_t/alike_t.onnx";
   }
   if (variant == kUpsampled) config.vertical_upsample = 2;
-  if (variant == kCircularPyramid) config.orb.pyramid = ilc::OrbPyramid::kCircular;
+  if (variant == kOpenCvPyramid) config.orb.pyramid = ilc::OrbPyramid::kOpenCv;
   if (variant == kOpenCvBrisk) config.brisk.implementation = ilc::BriskImplementation::kOpenCv;
   if (variant == kNativeDetector) {
     config.brisk.detector = ilc::KeypointDetector::kNative;
@@ -66,8 +66,8 @@ void extract(benchmark::State& state, ilc::ExtractorType type, Variant variant) 
 
 void BM_FastOrb(benchmark::State& s) { extract(s, ilc::ExtractorType::kOrb, kPaper); }
 void BM_FastOrbUpsampled(benchmark::State& s) { extract(s, ilc::ExtractorType::kOrb, kUpsampled); }
-void BM_FastOrbCircular(benchmark::State& s) {
-  extract(s, ilc::ExtractorType::kOrb, kCircularPyramid);
+void BM_FastOrbOpenCvPyramid(benchmark::State& s) {
+  extract(s, ilc::ExtractorType::kOrb, kOpenCvPyramid);
 }
 void BM_FastBrisk(benchmark::State& s) { extract(s, ilc::ExtractorType::kBrisk, kPaper); }
 void BM_FastBriskOpenCv(benchmark::State& s) {
@@ -82,7 +82,7 @@ void BM_LearnedAlikeT(benchmark::State& s) { extract(s, ilc::ExtractorType::kLea
 
 BENCHMARK(BM_FastOrb)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FastOrbUpsampled)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_FastOrbCircular)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FastOrbOpenCvPyramid)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FastBrisk)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FastBriskOpenCv)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_BriskNative)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);

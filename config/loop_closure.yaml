@@ -12,8 +12,8 @@ features:
   # detector: fast        # brisk/surf keypoints: fast (paper) | native (scale space)
   # model: ../models/alike_t.onnx   # learned: ONNX file (default $ILC_MODELS_DIR/alike_t/alike_t.onnx)
   # orb:                 # Table I: features 300, scale_factor 1.2, levels 8, edge_threshold 15
-  #   pyramid: opencv    # opencv (cv::ORB's resized levels) | circular (levels keep every
-  #                      # column: a yaw rotation by whole columns gives the same features)
+  #   pyramid: circular  # circular (levels keep every column: a yaw rotation by whole columns
+  #                      # gives the same features) | opencv (cv::ORB's resized levels)
   # brisk:               # Table I: threshold 30, octaves 3, pattern_scale 1
   #   implementation: ilc  # ilc (cv::BRISK's descriptor computed here, about 2x faster; 99.6 %
   #                        # of the bits equal) | opencv (cv::BRISK::compute)
@@ -45,6 +45,7 @@ verifier:                 # RANSAC on 3D-3D pairs (the keypoints' 3D points)
   inlier_distance: 0.5    # metres
   min_inliers: 15
   min_inlier_ratio: 0.25
+  max_rotation_sd: 0.5    # degrees, largest sd of roll/pitch/yaw of the fit (0 = no limit)
   min_sample_spread: 0.5  # metres, sides of a minimal sample's triangle
   refine_iterations: 3
   seed: 42

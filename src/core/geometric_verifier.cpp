@@ -37,6 +37,12 @@ double truncatedCost(const Eigen::Isometry3d& t, const std::vector<Eigen::Vector
   return cost;
 }
 
+/// The largest standard deviation of roll, pitch and yaw in a covariance, degrees.
+double rotationSdDeg(const Eigen::Matrix<double, 6, 6>& covariance) {
+  const double variance = covariance.diagonal().tail<3>().maxCoeff();
+  return std::sqrt(std::max(variance, 0.0)) * 180.0 / M_PI;
+}
+
 /// Every side of the triangle at least @p spread long, in both point sets.
 bool wellSpread(const std::vector<Eigen::Vector3d>& p, const int* s, double spread) {
   const double sq = spread * spread;
@@ -60,6 +66,9 @@ std::vector<std::string> VerifierConfig::validate() const {
   if (!(confidence > 0.0 && confidence < 1.0)) bad("confidence", confidence, "between 0 and 1");
   if (!(inlier_distance > 0.0)) bad("inlier_distance", inlier_distance, "more than 0 metres");
   if (min_inliers < 3) bad("min_inliers", min_inliers, "3 or more");
+  if (!(max_rotation_sd >= 0.0)) {
+    bad("max_rotation_sd", max_rotation_sd, "0 (no limit) or more degrees");
+  }
   if (!(min_inlier_ratio >= 0.0 && min_inlier_ratio <= 1.0)) {
     bad("min_inlier_ratio", min_inlier_ratio, "0 to 1");
   }
@@ -208,6 +217,11 @@ VerificationResult GeometricVerifier::verify(const std::vector<Eigen::Vector3d>&
                     std::to_string(config_.min_inliers) + ")";
   } else if (result.inlier_ratio < config_.min_inlier_ratio) {
     result.reason = "inlier ratio too low (" + std::to_string(result.inlier_ratio) + ")";
+  } else if (config_.max_rotation_sd > 0.0 &&
+             rotationSdDeg(result.covariance) > config_.max_rotation_sd) {
+    result.reason = "rotation not determined (standard deviation " +
+                    std::to_string(rotationSdDeg(result.covariance)) + " deg > " +
+                    std::to_string(config_.max_rotation_sd) + ")";
   } else {
     result.accepted = true;
   }

@@ -339,15 +339,17 @@ DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::str
       readKey(n, "matcher.", "mutual", d.matcher.mutual);
     }
     if (const YAML::Node n = node["verifier"]) {
-      rejectUnknownKeys(n, "verifier.",
-                        {"max_iterations", "confidence", "inlier_distance", "min_inliers",
-                         "min_inlier_ratio", "min_sample_spread", "refine_iterations", "seed"});
+      rejectUnknownKeys(
+          n, "verifier.",
+          {"max_iterations", "confidence", "inlier_distance", "min_inliers", "min_inlier_ratio",
+           "max_rotation_sd", "min_sample_spread", "refine_iterations", "seed"});
       VerifierConfig& v = d.verifier;
       readKey(n, "verifier.", "max_iterations", v.max_iterations);
       readKey(n, "verifier.", "confidence", v.confidence);
       readKey(n, "verifier.", "inlier_distance", v.inlier_distance);
       readKey(n, "verifier.", "min_inliers", v.min_inliers);
       readKey(n, "verifier.", "min_inlier_ratio", v.min_inlier_ratio);
+      readKey(n, "verifier.", "max_rotation_sd", v.max_rotation_sd);
       readKey(n, "verifier.", "min_sample_spread", v.min_sample_spread);
       readKey(n, "verifier.", "refine_iterations", v.refine_iterations);
       readKey(n, "verifier.", "seed", v.seed);

@@ -107,12 +107,58 @@ TEST(GeometricVerifier, RefinesToTheLeastSquaresFitWhenNoiseIsNearTheInlierDista
     error += (r.transform.translation() - truth.translation()).norm() / runs;
     oracle_error += (oracle.translation() - truth.translation()).norm() / runs;
   }
-  std::printf("noise 0.18 m per axis: mean translation error %.4f m (least squares on the true "
-              "pairs: %.4f m)\n",
-              error, oracle_error);
+  std::printf(
+      "noise 0.18 m per axis: mean translation error %.4f m (least squares on the true "
+      "pairs: %.4f m)\n",
+      error, oracle_error);
   // Measured: 0.036 m against 0.031 m; keeping the RANSAC hypothesis whenever the fit loses an
   // inlier (the rule before) gave 0.040 m.
   EXPECT_LT(error, 1.2 * oracle_error);
+}
+
+/// Inliers bunched in a small region (one object 20 m away) leave the rotation loose: the
+/// covariance says so and the candidate is rejected; the same pairs spread around the sensor
+/// determine it and are accepted.
+TEST(GeometricVerifier, RejectsAFitThatDoesNotDetermineTheRotation) {
+  const Eigen::Isometry3d truth = pose(1.0, 0.5, 0.0, 0.2);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0.0, 0.1);
+  std::uniform_real_distribution<double> u(-0.4, 0.4), az(-M_PI, M_PI), r(3.0, 30.0);
+  const auto make = [&](bool bunched) {
+    std::vector<Eigen::Vector3d> q, m;
+    for (int i = 0; i < 40; ++i) {
+      const Eigen::Vector3d p =
+          bunched ? Eigen::Vector3d(20.0 + u(rng), u(rng), 1.0 + u(rng)) : [&] {
+            const double a = az(rng), d = r(rng);
+            return Eigen::Vector3d(d * std::cos(a), d * std::sin(a), u(rng));
+          }();
+      q.push_back(p);
+      m.push_back(truth * p + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+    }
+    return std::make_pair(q, m);
+  };
+  VerifierConfig c;
+  c.min_sample_spread = 0.1;  // the bunched points are within 0.8 m of each other
+  const GeometricVerifier verifier(c);
+  const auto [bq, bm] = make(true);
+  const VerificationResult loose = verifier.verify(bq, bm);
+  EXPECT_FALSE(loose.accepted);
+  EXPECT_NE(loose.reason.find("rotation not determined"), std::string::npos) << loose.reason;
+  EXPECT_GE(loose.inliers, 30);  // it has the inliers; it is the geometry that fails
+  const auto [sq, sm] = make(false);
+  const VerificationResult firm = verifier.verify(sq, sm);
+  EXPECT_TRUE(firm.accepted) << firm.reason;
+  EXPECT_LT(angleDeg(firm.transform, truth), 0.5);
+  const auto sd = [](const VerificationResult& v) {
+    return std::sqrt(v.covariance.diagonal().tail<3>().maxCoeff()) * 180.0 / M_PI;
+  };
+  std::printf("rotation sd: bunched inliers %.2f deg (error %.2f deg), spread %.3f deg\n",
+              sd(loose), angleDeg(loose.transform, truth), sd(firm));
+  // Without the limit the bunched fit is accepted.
+  c.max_rotation_sd = 0.0;
+  EXPECT_TRUE(GeometricVerifier(c).verify(bq, bm).accepted);
+  c.max_rotation_sd = -1.0;
+  EXPECT_THROW(GeometricVerifier{c}, std::invalid_argument);
 }
 
 TEST(GeometricVerifier, RejectsUnrelatedCorrespondences) {

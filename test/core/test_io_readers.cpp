@@ -152,6 +152,7 @@ TEST(DetectorSettings, ThePackageFileGivesTheDocumentedDefaults) {
   EXPECT_EQ(s.detector.matcher.mutual, defaults.matcher.mutual);
   EXPECT_EQ(s.detector.verifier.min_inliers, defaults.verifier.min_inliers);
   EXPECT_EQ(s.detector.verifier.inlier_distance, defaults.verifier.inlier_distance);
+  EXPECT_EQ(s.detector.verifier.max_rotation_sd, defaults.verifier.max_rotation_sd);
   EXPECT_EQ(s.detector.snapshot_interval, defaults.snapshot_interval);
   EXPECT_TRUE(s.detector.database_dir.empty());
 }
@@ -166,10 +167,10 @@ TEST(DetectorSettings, KeysOverrideThePresetAndErrorsNameKeyValueAndAllowedValue
   EXPECT_EQ(s.detector.features.type, ExtractorType::kBrisk);
   EXPECT_EQ(s.detector.exclusion_window, 50);
   EXPECT_EQ(s.detector.verifier.min_inliers, 20);
-  EXPECT_EQ(s.detector.features.orb.pyramid, OrbPyramid::kOpenCv);
-  const DetectorSettings circular =
-      detectorSettingsFromYaml(YAML::Load("{features: {orb: {pyramid: circular}}}"), "test");
-  EXPECT_EQ(circular.detector.features.orb.pyramid, OrbPyramid::kCircular);
+  EXPECT_EQ(s.detector.features.orb.pyramid, OrbPyramid::kCircular);
+  const DetectorSettings opencv =
+      detectorSettingsFromYaml(YAML::Load("{features: {orb: {pyramid: opencv}}}"), "test");
+  EXPECT_EQ(opencv.detector.features.orb.pyramid, OrbPyramid::kOpenCv);
   EXPECT_NE(settingsError("{features: {orb: {pyramid: gauss}}}")
                 .find("ORB pyramid 'gauss' is not one of circular, opencv"),
             std::string::npos);

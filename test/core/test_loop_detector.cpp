@@ -316,8 +316,7 @@ TEST_F(LoopDetectorTest, DatabasePersistsAcrossRunsAndSessions) {
     // keypoints: 8 of the 12 scans of the sequence are, with either ORB pyramid, but not the
     // same 8. Retrieval across translation is measured on the simulated drive instead.)
     const Eigen::Isometry3d pose = poseXYYaw(0.3, 0.0, 30.0);
-    const DetectionResult r =
-        detector.process(seenFrom(test::loadKittiScan(0), pose).view(), 6.0);
+    const DetectionResult r = detector.process(seenFrom(test::loadKittiScan(0), pose).view(), 6.0);
     EXPECT_EQ(r.session, 2U);
     EXPECT_EQ(r.keyframe_id, 6U);
     ASSERT_FALSE(r.loop_closures.empty());

@@ -64,7 +64,7 @@ struct OrbConfig {
   int edge_threshold = 15;    ///< pixels at each pyramid level where no keypoint is placed
   int patch_size = 31;        ///< pixels, side of the patch of the orientation and of BRIEF
   bool harris_score = true;   ///< rank by Harris response (false: FAST score)
-  OrbPyramid pyramid = OrbPyramid::kOpenCv;  ///< kCircular: see CircularOrbPyramid
+  OrbPyramid pyramid = OrbPyramid::kCircular;  ///< see CircularOrbPyramid
 };
 
 /// @brief BRISK (Leutenegger et al. 2011) as cv::BRISK; Table I: threshold 30, 3 octaves, 1.

@@ -21,6 +21,12 @@ struct VerifierConfig {
   double inlier_distance = 0.5;    ///< metres between a moved query point and its match
   int min_inliers = 15;            ///< accept only with at least this many inliers
   double min_inlier_ratio = 0.25;  ///< ... and at least this fraction of the correspondences
+  /// ... and only when the fit determines the rotation: the largest standard deviation of roll,
+  /// pitch and yaw in the covariance at most this, degrees (0 = no limit). Inliers bunched on
+  /// one facade or a few objects fit a wrong transform loosely. Measured on the simulated town
+  /// drive (ORB, circular pyramid): 94 % of the correct closures have at most 0.5, 17 % of the
+  /// wrong ones; the correct ones of real KITTI views 1-3 m away up to 0.26.
+  double max_rotation_sd = 0.5;
   double min_sample_spread = 0.5;  ///< metres: a minimal sample's points must span a triangle
                                    ///< with every side at least this long (no degenerate sets)
   int refine_iterations = 3;       ///< re-fit on the inliers and re-collect them at most this
