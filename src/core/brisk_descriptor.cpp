@@ -34,6 +34,7 @@ class Sampler {
   explicit Sampler(const cv::Mat& image) {
     cv::integral(image, integral_, CV_32S);
     pixels_ = image.ptr<uint8_t>(0);
+    last_column_ = image.cols - 1;
     pixel_step_ = static_cast<std::ptrdiff_t>(image.step[0]);
     sums_ = integral_.ptr<int32_t>(0);
     sum_step_ = static_cast<std::ptrdiff_t>(integral_.step[0] / sizeof(int32_t));
@@ -82,10 +83,13 @@ class Sampler {
                 cut_b * (cut_l * bottom[xl] + cut_r * bottom[xr]);
     if (kr - kl + kb - kt > 4) {
       // On squares with more than 2 inner rows + columns, cv::BRISK takes the two lower corner
-      // pixels from one row up and one column right; so do we, for the same bits.
+      // pixels from one row up and one column right; so do we, for the same bits. (At the last
+      // column cv::BRISK reads on into the next row; we stay in the row.)
       const uint8_t* above = bottom - pixel_step_;
-      sum += (1.0f - cut_b) * ((1.0f - cut_l) * (static_cast<float>(above[xl + 1]) - bottom[xl]) +
-                               (1.0f - cut_r) * (static_cast<float>(above[xr + 1]) - bottom[xr]));
+      const int right_of_xr = std::min(xr + 1, last_column_);
+      sum +=
+          (1.0f - cut_b) * ((1.0f - cut_l) * (static_cast<float>(above[xl + 1]) - bottom[xl]) +
+                            (1.0f - cut_r) * (static_cast<float>(above[right_of_xr]) - bottom[xr]));
     }
     return static_cast<int>(sum * scale + 0.5f);  // sum >= 0: rounds to nearest
   }
@@ -110,6 +114,7 @@ class Sampler {
   std::ptrdiff_t pixel_step_ = 0;
   const int32_t* sums_ = nullptr;
   std::ptrdiff_t sum_step_ = 0;
+  int last_column_ = 0;
 };
 
 }  // namespace

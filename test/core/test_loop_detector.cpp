@@ -132,6 +132,12 @@ TEST_F(LoopDetectorTest, RecoversTheDisplacementOfARealScanSeenFromAnotherPose) 
     EXPECT_GT(lc.covariance(0, 0), 0.0);
     EXPECT_LT(lc.covariance(0, 0), 0.01);
     EXPECT_EQ(static_cast<int>(lc.inlier_pairs.size()), lc.inliers);
+    std::printf(
+        "view (%.1f, %.1f) m, yaw %.0f deg: %d inliers, error %.3f m / %.2f deg, "
+        "rotation sd %.3f deg\n",
+        c.x, c.y, c.yaw, lc.inliers, translationError(lc.transform, truth),
+        rotationErrorDeg(lc.transform, truth),
+        std::sqrt(lc.covariance.diagonal().tail<3>().maxCoeff()) * 180.0 / M_PI);
   }
   EXPECT_EQ(detector.size(), 1U);  // compare() never inserts
 }

@@ -91,7 +91,8 @@ TEST(OrbExtractor, ThreeHundredFeatureNoteAndItsRemedy) {
   }
   std::printf("mean keypoints: paper %.1f, upsampled x2 %.1f, 5 levels %.1f\n", mean_paper,
               mean_upsampled, mean_five);
-  // Measured (hdl64e preset): 186.1 / 284.1 / 230.1; upsampling is the better remedy.
+  // Measured (hdl64e preset, circular pyramid): 189.7 / 287.9 / 233.7 (cv::ORB's pyramid:
+  // 186.1 / 284.1 / 230.1); upsampling is the better remedy.
   EXPECT_LT(mean_paper, 240.0);
   EXPECT_GT(mean_upsampled, mean_paper + 50.0);
   EXPECT_GT(mean_five, mean_paper + 20.0);

@@ -65,11 +65,12 @@ TEST(EvaluateCli, ShortSimulatedDriveOrbHbst) {
   const nlohmann::json& retrieval = row(j, "FAST-ORB-HBST", false);
   EXPECT_EQ(verified["queries_with_loop"], 120);
   EXPECT_EQ(retrieval["queries_with_loop"], 120);
-  // Measured 0.948 (P 0.982, R 0.917) with verification, 0.912 retrieval-only; the bounds sit
+  // Measured 0.961 (P 1.000, R 0.925) with verification, 0.911 retrieval-only (0.948 and
+  // 0.912 with cv::ORB's pyramid and the verifier before the rotation limit); the bounds sit
   // just below (the run is deterministic: seeded simulator and RANSAC).
-  EXPECT_GE(verified["max_f1"].get<double>(), 0.94);
+  EXPECT_GE(verified["max_f1"].get<double>(), 0.955);
   EXPECT_GE(retrieval["max_f1"].get<double>(), 0.90);
-  EXPECT_GE(verified["recall_at_100_precision"].get<double>(), 0.89);  // measured 0.900
+  EXPECT_GE(verified["recall_at_100_precision"].get<double>(), 0.92);  // measured 0.925
   for (const auto* c : {&verified, &retrieval}) {
     const auto& m = *c;
     EXPECT_LE(m["max_f1"].get<double>(), 1.0);

@@ -162,7 +162,7 @@ TEST(IlcCli, BadInputIsAClearError) {
 TEST(IlcCli, MatchRecoversTheSdkPoseBetweenTwoOusterFrames) {
   ILC_SHARED_DATA_OR_SKIP(data);
   // Frames 0 and 2 of the OS1-128 recording; the Ouster SDK's KITTI poses put frame 2 at
-  // (0.4978, 0.0060, -0.0006) m in frame 0. Measured: (0.503, 0.018, 0.009), 164 inliers.
+  // (0.4978, 0.0060, -0.0006) m in frame 0. Measured: (0.493, 0.004, 0.006), 170 inliers.
   const std::string bag = data + "/ouster/os1_128_lb_3frames.bag";
   const Result run = ilc("match " + bag + " " + bag + " --index-b 2 --json");
   ASSERT_EQ(run.status, 0) << run.out;

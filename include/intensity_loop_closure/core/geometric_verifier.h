@@ -24,8 +24,9 @@ struct VerifierConfig {
   /// ... and only when the fit determines the rotation: the largest standard deviation of roll,
   /// pitch and yaw in the covariance at most this, degrees (0 = no limit). Inliers bunched on
   /// one facade or a few objects fit a wrong transform loosely. Measured on the simulated town
-  /// drive (ORB, circular pyramid): 94 % of the correct closures have at most 0.5, 17 % of the
-  /// wrong ones; the correct ones of real KITTI views 1-3 m away up to 0.26.
+  /// drive (`ilc evaluate`, FAST-ORB-HBST, every accepted candidate): 198 correct / 105 wrong
+  /// closures without the limit, 187 / 15 with 0.5; the fits of real KITTI views 1-3 m away
+  /// have up to 0.24 (test_loop_detector prints them).
   double max_rotation_sd = 0.5;
   double min_sample_spread = 0.5;  ///< metres: a minimal sample's points must span a triangle
                                    ///< with every side at least this long (no degenerate sets)
