@@ -184,7 +184,8 @@ VerificationResult GeometricVerifier::verify(const std::vector<Eigen::Vector3d>&
   // Refinement: the least-squares fit on the inliers replaces the hypothesis of three points
   // when it explains the pairs better by the MSAC cost, even if a pair or two then falls just
   // outside the inlier distance. (Requiring that no inlier be lost kept the three-point
-  // hypothesis on most views 2 m away: 0.1-0.2 m off, against 0.03-0.09 m for the fit.)
+  // hypothesis on three of test_loop_detector's eight KITTI views, 2-2.5 m away: 0.15-0.23 m
+  // off, against at most 0.05 m for the fit.)
   std::vector<int> inliers;
   countInliers(best_t, query, match, max_sq, &inliers);
   double cost = truncatedCost(best_t, query, match, max_sq);

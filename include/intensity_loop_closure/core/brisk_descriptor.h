@@ -4,9 +4,10 @@
 /// computed here: cv::BRISK's 60-point pattern, its pairs, its orientation and its bit order,
 /// with the box smoothing evaluated from an integral image in O(1) per sample, the orientation
 /// as one dot product and the bits packed without branches. FAST+BRISK on a 64 x 1024
-/// panorama takes 2.5 ms with it and 4.8 ms with cv::BRISK::compute (bench_features); 99.6 % of
+/// panorama takes 2.5 ms with it and 4.6 ms with cv::BRISK::compute (bench_features); 99.6 % of
 /// the bits are cv::BRISK's (test_brisk_extractor), the rest differ by the rounding of
-/// near-equal intensities.
+/// near-equal intensities. Samples are placed relative to the keypoint's whole pixel, so an
+/// image moved by whole pixels gives exactly the same descriptors.
 ///
 /// Two quirks of cv::BRISK are kept so that the bits agree: on squares with more than two inner
 /// rows + columns the two lower corner pixels are read one row up and one column right, and
@@ -31,7 +32,8 @@ namespace ilc {
 /// bits (t_i > t_j, least significant bit first); pairs farther than 8.2 * pattern_scale give
 /// the orientation, the direction of sum (t_i - t_j) (p_j - p_i) / |p_j - p_i|^2, discretised to
 /// 1024 steps before the pattern is rotated (cv::BRISK truncates each term of the sum; we do
-/// not, which changes the step of 0.5 % of keypoints). Mean intensities are compared in 1/1024.
+/// not: with the rounding, under 1 % of keypoints get another step). Mean intensities are
+/// compared in 1/1024.
 class BriskDescriptor {
  public:
   static constexpr int kBytes = 64;  ///< 512 bits
