@@ -94,9 +94,9 @@ TEST(BriskDescriptor, HasCvBrisksPatternPairsAndBorders) {
   EXPECT_THROW(BriskDescriptor(0.0f), std::invalid_argument);
 }
 
-/// Our BRISK against cv::BRISK::compute on the FAST corners of real panoramas: the same
-/// keypoints kept, the same orientation and (up to the rounding of the smoothed intensities)
-/// the same bits.
+/// Our BRISK against cv::BRISK::compute on real panoramas, for FAST corners and for BRISK's own
+/// scale-space keypoints: the same keypoints kept, the same orientation and (up to the rounding
+/// of the smoothed intensities) the same bits.
 TEST(BriskDescriptor, AgreesWithCvBriskOnRealPanoramas) {
   ILC_SHARED_DATA_OR_SKIP(data);
   const cv::Ptr<cv::BRISK> reference = cv::BRISK::create(30, 3, 1.0f);
