@@ -184,8 +184,11 @@ BriskDescriptor::BriskDescriptor(float pattern_scale) {
 
 int BriskDescriptor::scaleIndex(float size) {
   const float octaves = std::log2(size / (0.6f * kBasicSize));
-  const int s = static_cast<int>(std::floor(kScales / log2ScaleRange() * octaves + 0.5f));
-  return std::clamp(s, 0, kScales - 1);
+  const float s = std::floor(kScales / log2ScaleRange() * octaves + 0.5f);
+  // Sizes of 0, below or not a number take the smallest scale (the cast would be undefined).
+  if (!(s > 0.0f)) return 0;
+  if (s >= static_cast<float>(kScales - 1)) return kScales - 1;
+  return static_cast<int>(s);
 }
 
 void BriskDescriptor::compute(const cv::Mat& image, std::vector<cv::KeyPoint>& keypoints,
@@ -200,10 +203,11 @@ void BriskDescriptor::compute(const cv::Mat& image, std::vector<cv::KeyPoint>& k
   for (const cv::KeyPoint& k : keypoints) {
     const int s = scaleIndex(k.size);
     const auto border = static_cast<float>(border_[static_cast<std::size_t>(s)]);
-    if (k.pt.x < border || k.pt.y < border || k.pt.x >= static_cast<float>(image.cols) - border ||
-        k.pt.y >= static_cast<float>(image.rows) - border) {
-      continue;
-    }
+    // Written so that a position that is not a number is dropped too.
+    const bool inside = k.pt.x >= border && k.pt.y >= border &&
+                        k.pt.x < static_cast<float>(image.cols) - border &&
+                        k.pt.y < static_cast<float>(image.rows) - border;
+    if (!inside) continue;
     keypoints[kept++] = k;
     scales.push_back(s);
   }

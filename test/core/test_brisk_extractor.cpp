@@ -91,7 +91,27 @@ TEST(BriskDescriptor, HasCvBrisksPatternPairsAndBorders) {
   EXPECT_EQ(d.border(0), 13);
   EXPECT_EQ(BriskDescriptor::scaleIndex(12.0f), 10);
   EXPECT_EQ(BriskDescriptor::scaleIndex(1000.0f), 63);
+  EXPECT_EQ(BriskDescriptor::scaleIndex(0.0f), 0);
+  EXPECT_EQ(BriskDescriptor::scaleIndex(-3.0f), 0);
+  EXPECT_EQ(BriskDescriptor::scaleIndex(std::nanf("")), 0);
   EXPECT_THROW(BriskDescriptor(0.0f), std::invalid_argument);
+  // Keypoints off the image, too near its border or not a number are dropped; the order of
+  // the others is kept.
+  const cv::Mat image(40, 60, CV_8UC1, cv::Scalar(100));
+  std::vector<cv::KeyPoint> k = {
+      cv::KeyPoint(20.0f, 20.0f, 7.0f), cv::KeyPoint(std::nanf(""), 20.0f, 7.0f),
+      cv::KeyPoint(12.0f, 20.0f, 7.0f), cv::KeyPoint(30.0f, 20.0f, 0.0f),
+      cv::KeyPoint(47.0f, 20.0f, 7.0f), cv::KeyPoint(46.0f, 26.0f, 7.0f)};
+  cv::Mat bits;
+  d.compute(image, k, bits);
+  ASSERT_EQ(k.size(), 3U);
+  EXPECT_EQ(k[0].pt, cv::Point2f(20.0f, 20.0f));
+  EXPECT_EQ(k[1].pt, cv::Point2f(30.0f, 20.0f));  // size 0: the smallest scale
+  EXPECT_EQ(k[2].pt, cv::Point2f(46.0f, 26.0f));
+  EXPECT_EQ(bits.rows, 3);
+  EXPECT_EQ(bits.cols, 64);
+  // A flat image: every pair compares equal intensities, so every bit is 0.
+  EXPECT_EQ(cv::countNonZero(bits), 0);
 }
 
 /// Our BRISK against cv::BRISK::compute on real panoramas, for FAST corners and for BRISK's own
