@@ -11,7 +11,11 @@ namespace ilc {
 BriskExtractor::BriskExtractor(const FeatureConfig& config)
     : FeatureExtractor(config), descriptor_(config.brisk.pattern_scale) {
   const BriskConfig& b = config.brisk;
-  brisk_ = cv::BRISK::create(b.threshold, b.octaves, b.pattern_scale);
+  // cv::BRISK's constructor fills a table of every rotated pattern (about 47 MB): made only
+  // when its detector or its descriptor is used.
+  if (b.detector == KeypointDetector::kNative || b.implementation == BriskImplementation::kOpenCv) {
+    brisk_ = cv::BRISK::create(b.threshold, b.octaves, b.pattern_scale);
+  }
   fast_ = cv::FastFeatureDetector::create(config.fast.threshold, config.fast.nonmax_suppression,
                                           cv::FastFeatureDetector::TYPE_9_16);
 }

@@ -13,34 +13,25 @@
 namespace ilc {
 namespace {
 
+/// The pairs within sqrt(max_sq) of @p t (into @p out when given) and, into @p cost when
+/// given, the MSAC cost of @p t (Torr & Zisserman 2000): sum over all pairs of min(e^2, max_sq),
+/// which rewards both support and precision.
 int countInliers(const Eigen::Isometry3d& t, const std::vector<Eigen::Vector3d>& src,
-                 const std::vector<Eigen::Vector3d>& dst, double max_sq, std::vector<int>* out) {
+                 const std::vector<Eigen::Vector3d>& dst, double max_sq, std::vector<int>* out,
+                 double* cost = nullptr) {
   int n = 0;
+  double sum = 0.0;
   if (out != nullptr) out->clear();
   for (std::size_t i = 0; i < src.size(); ++i) {
-    if ((t * src[i] - dst[i]).squaredNorm() <= max_sq) {
+    const double e = (t * src[i] - dst[i]).squaredNorm();
+    sum += std::min(max_sq, e);
+    if (e <= max_sq) {
       ++n;
       if (out != nullptr) out->push_back(static_cast<int>(i));
     }
   }
+  if (cost != nullptr) *cost = sum;
   return n;
-}
-
-/// The MSAC cost of @p t (Torr & Zisserman 2000): sum over all pairs of min(e^2, max_sq), which
-/// rewards both support and precision.
-double truncatedCost(const Eigen::Isometry3d& t, const std::vector<Eigen::Vector3d>& src,
-                     const std::vector<Eigen::Vector3d>& dst, double max_sq) {
-  double cost = 0.0;
-  for (std::size_t i = 0; i < src.size(); ++i) {
-    cost += std::min(max_sq, (t * src[i] - dst[i]).squaredNorm());
-  }
-  return cost;
-}
-
-/// The largest standard deviation of roll, pitch and yaw in a covariance, degrees.
-double rotationSdDeg(const Eigen::Matrix<double, 6, 6>& covariance) {
-  const double variance = covariance.diagonal().tail<3>().maxCoeff();
-  return std::sqrt(std::max(variance, 0.0)) * 180.0 / M_PI;
 }
 
 /// Every side of the triangle at least @p spread long, in both point sets.
@@ -102,6 +93,11 @@ Eigen::Isometry3d fitRigid(const std::vector<Eigen::Vector3d>& src,
   t.linear() = svd.matrixU() * s * svd.matrixV().transpose();
   t.translation() = mu_d - t.linear() * mu_s;
   return t;
+}
+
+double rotationStdDevDeg(const Eigen::Matrix<double, 6, 6>& covariance) {
+  const double variance = covariance.diagonal().tail<3>().maxCoeff();
+  return std::sqrt(std::max(variance, 0.0)) * 180.0 / M_PI;
 }
 
 Eigen::Matrix<double, 6, 6> fitCovariance(const Eigen::Isometry3d& transform,
@@ -187,14 +183,14 @@ VerificationResult GeometricVerifier::verify(const std::vector<Eigen::Vector3d>&
   // hypothesis on three of test_loop_detector's eight KITTI views, 2-2.5 m away: 0.15-0.23 m
   // off, against at most 0.05 m for the fit.)
   std::vector<int> inliers;
-  countInliers(best_t, query, match, max_sq, &inliers);
-  double cost = truncatedCost(best_t, query, match, max_sq);
+  double cost = 0.0;
+  countInliers(best_t, query, match, max_sq, &inliers, &cost);
   for (int r = 0; r < config_.refine_iterations; ++r) {
     const Eigen::Isometry3d refined = fitRigid(query, match, inliers);
-    const double refined_cost = truncatedCost(refined, query, match, max_sq);
-    if (!(refined_cost < cost)) break;
     std::vector<int> again;
-    countInliers(refined, query, match, max_sq, &again);
+    double refined_cost = 0.0;
+    countInliers(refined, query, match, max_sq, &again, &refined_cost);
+    if (!(refined_cost < cost)) break;
     if (again.size() < 3) break;
     best_t = refined;
     cost = refined_cost;
@@ -218,11 +214,10 @@ VerificationResult GeometricVerifier::verify(const std::vector<Eigen::Vector3d>&
                     std::to_string(config_.min_inliers) + ")";
   } else if (result.inlier_ratio < config_.min_inlier_ratio) {
     result.reason = "inlier ratio too low (" + std::to_string(result.inlier_ratio) + ")";
-  } else if (config_.max_rotation_sd > 0.0 &&
-             rotationSdDeg(result.covariance) > config_.max_rotation_sd) {
-    result.reason = "rotation not determined (standard deviation " +
-                    std::to_string(rotationSdDeg(result.covariance)) + " deg > " +
-                    std::to_string(config_.max_rotation_sd) + ")";
+  } else if (const double sd = rotationStdDevDeg(result.covariance);
+             config_.max_rotation_sd > 0.0 && sd > config_.max_rotation_sd) {
+    result.reason = "rotation not determined (standard deviation " + std::to_string(sd) +
+                    " deg > " + std::to_string(config_.max_rotation_sd) + ")";
   } else {
     result.accepted = true;
   }

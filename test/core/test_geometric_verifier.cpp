@@ -149,11 +149,9 @@ TEST(GeometricVerifier, RejectsAFitThatDoesNotDetermineTheRotation) {
   const VerificationResult firm = verifier.verify(sq, sm);
   EXPECT_TRUE(firm.accepted) << firm.reason;
   EXPECT_LT(angleDeg(firm.transform, truth), 0.5);
-  const auto sd = [](const VerificationResult& v) {
-    return std::sqrt(v.covariance.diagonal().tail<3>().maxCoeff()) * 180.0 / M_PI;
-  };
   std::printf("rotation sd: bunched inliers %.2f deg (error %.2f deg), spread %.3f deg\n",
-              sd(loose), angleDeg(loose.transform, truth), sd(firm));
+              rotationStdDevDeg(loose.covariance), angleDeg(loose.transform, truth),
+              rotationStdDevDeg(firm.covariance));
   // Without the limit the bunched fit is accepted.
   c.max_rotation_sd = 0.0;
   EXPECT_TRUE(GeometricVerifier(c).verify(bq, bm).accepted);

@@ -36,7 +36,7 @@ class BriskExtractor : public FeatureExtractor {
                cv::Mat& descriptors) const;
 
   BriskDescriptor descriptor_;
-  cv::Ptr<cv::BRISK> brisk_;  // its detector (kNative) and, with kOpenCv, its descriptor
+  cv::Ptr<cv::BRISK> brisk_;  // its detector (kNative) and/or its descriptor (kOpenCv); else null
   // BRISK drops the keypoints whose pattern leaves the image, which is only known once they
   // are described: with a budget, detect() describes them all and leaves the descriptors in
   // PreparedImage::state for describe() to look up.

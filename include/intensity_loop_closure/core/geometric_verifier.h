@@ -67,6 +67,10 @@ Eigen::Matrix<double, 6, 6> fitCovariance(const Eigen::Isometry3d& transform,
                                           const std::vector<Eigen::Vector3d>& dst,
                                           const std::vector<int>& indices);
 
+/// @brief The largest standard deviation of roll, pitch and yaw in a covariance over (x, y, z,
+/// roll, pitch, yaw), degrees (what VerifierConfig::max_rotation_sd limits).
+double rotationStdDevDeg(const Eigen::Matrix<double, 6, 6>& covariance);
+
 /// @brief Verifies with a fixed configuration (validated at construction).
 class GeometricVerifier {
  public:
