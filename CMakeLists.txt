@@ -95,6 +95,7 @@ set(ILC_CORE_SOURCES
   src/core/fast_hessian_detector.cpp
   src/core/surf_extractor.cpp
   src/core/keypoint_heatmap.cpp
+  src/core/linear_head.cpp
   src/core/learned_extractor.cpp
   # hbst (issue 4)
   src/core/hbst_index.cpp

@@ -20,6 +20,8 @@ features:
   # learned:             # min_probability 0.05, max_features 300 (Table I)
   #   align_columns: true  # roll the panorama to a canonical column before the network (which
   #                        # is not shift-equivariant) and the keypoints back
+  #   sparse_head: true    # ALIKE-style heads: scores from each branch at its own resolution,
+  #                        # descriptors at the keypoints only (same results, 3x faster)
 
 index: hbst               # hbst (binary descriptors) | bow (needs `vocabulary`)
 hbst:

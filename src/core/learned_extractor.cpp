@@ -95,9 +95,11 @@ LearnedExtractor::LearnedExtractor(const FeatureConfig& config) : FeatureExtract
   const int rows = ((2 * m + m - 1) / m) * m;
   const int cols = 2 * rows;
   std::vector<cv::Mat> outs;
+  const int size[4] = {1, 1, rows, cols};
+  cv::Mat blob(4, size, CV_32F);
+  cv::RNG(0x11c).fill(blob, cv::RNG::UNIFORM, 0.0, 1.0);  // noise: calibrates the sparse head
   try {
-    const int size[4] = {1, 1, rows, cols};
-    outs = forward(cv::Mat(4, size, CV_32F, cv::Scalar(0)));
+    outs = forward(blob, output_names_);
   } catch (const cv::Exception& e) {
     throw std::invalid_argument(what + " failed on a 1x1x" + std::to_string(rows) + "x" +
                                 std::to_string(cols) + " test input: " + e.what());
@@ -134,16 +136,51 @@ LearnedExtractor::LearnedExtractor(const FeatureConfig& config) : FeatureExtract
                                 " values are more than " +
                                 std::to_string(DescriptorFormat::kMaxSize));
   }
+  if (c.sparse_head) setUpSparseHead(blob);
+}
+
+void LearnedExtractor::setUpSparseHead(const cv::Mat& blob) {
+  if (convention_ != LearnedConvention::kDense) {
+    sparse_head_note_ = "the SuperPoint convention has no dense head";
+    return;
+  }
+  const std::string& score_name = output_names_[static_cast<std::size_t>(score_output_)];
+  const std::string& descriptor_name = output_names_[static_cast<std::size_t>(descriptor_output_)];
+  std::optional<LinearHead> head;
+  try {
+    head = LinearHead::find(net_, score_name, descriptor_name, sparse_head_note_);
+    if (!head) return;
+    std::vector<std::string> names = {score_name, descriptor_name};
+    names.insert(names.end(), head->sourceNames().begin(), head->sourceNames().end());
+    const std::vector<cv::Mat> outs = forward(blob, names);
+    const double difference =
+        head->calibrate(std::vector<cv::Mat>(outs.begin() + 2, outs.end()), outs[0], outs[1]);
+    sparse_head_difference_ = difference;
+    // Measured on ALIKE-t: 1e-6. A head read wrongly (another upsampling, another activation,
+    // channels in another order) differs by far more.
+    constexpr double kTolerance = 1e-4;
+    if (!(difference <= kTolerance) || head->dims() != dims_) {
+      sparse_head_note_ = "the head found in the graph differs from the network's outputs by " +
+                          std::to_string(difference);
+      return;
+    }
+  } catch (const std::exception& e) {  // cv::Exception is one
+    sparse_head_note_ = std::string("the head could not be evaluated: ") + e.what();
+    return;
+  }
+  head_ = std::move(head);
+  sparse_head_note_.clear();
 }
 
 DescriptorFormat LearnedExtractor::descriptorFormat() const {
   return DescriptorFormat{DescriptorKind::kFloat, dims_};
 }
 
-std::vector<cv::Mat> LearnedExtractor::forward(const cv::Mat& blob) const {
+std::vector<cv::Mat> LearnedExtractor::forward(const cv::Mat& blob,
+                                               const std::vector<std::string>& names) const {
   net_.setInput(blob);
   std::vector<cv::Mat> outs;
-  net_.forward(outs, output_names_);
+  net_.forward(outs, names);
   return outs;
 }
 
@@ -153,32 +190,42 @@ void LearnedExtractor::detect(const PreparedImage& input,
   const int rows = input.image.rows;
   const int cols = input.image.cols;
   const cv::Mat blob = cv::dnn::blobFromImage(input.image, 1.0 / 255.0);
-  std::vector<cv::Mat> outs = forward(blob);
-  const Layout layout = matchOutputs(outs, convention_, rows, cols, c.cell_size);
-  if (layout.scores != score_output_ || layout.descriptors != descriptor_output_ ||
-      layout.dims != dims_) {
-    throw std::runtime_error("learned model '" + c.model_path + "': unexpected output shapes " +
-                             shapeText(outs[static_cast<std::size_t>(score_output_)]) + " and " +
-                             shapeText(outs[static_cast<std::size_t>(descriptor_output_)]) +
-                             " for a " + std::to_string(rows) + "x" + std::to_string(cols) +
-                             " input");
-  }
-  const cv::Mat& score = outs[static_cast<std::size_t>(score_output_)];
   cv::Mat probability;
-  if (convention_ == LearnedConvention::kDense) {
-    probability = cv::Mat(rows, cols, CV_32FC1, const_cast<float*>(score.ptr<float>()));
+  std::vector<cv::Mat> outs;  // probability may point into them
+  if (head_) {
+    probability = head_->scores(forward(blob, head_->sourceNames()), rows, cols);
   } else {
-    const Shape ss = shapeOf(score);
-    probability = superPointHeatmap(score.ptr<float>(), ss.channels, ss.rows, ss.cols, c.cell_size);
+    outs = forward(blob, output_names_);
+    const Layout layout = matchOutputs(outs, convention_, rows, cols, c.cell_size);
+    if (layout.scores != score_output_ || layout.descriptors != descriptor_output_ ||
+        layout.dims != dims_) {
+      throw std::runtime_error("learned model '" + c.model_path + "': unexpected output shapes " +
+                               shapeText(outs[static_cast<std::size_t>(score_output_)]) + " and " +
+                               shapeText(outs[static_cast<std::size_t>(descriptor_output_)]) +
+                               " for a " + std::to_string(rows) + "x" + std::to_string(cols) +
+                               " input");
+    }
+    const cv::Mat& score = outs[static_cast<std::size_t>(score_output_)];
+    if (convention_ == LearnedConvention::kDense) {
+      probability = cv::Mat(rows, cols, CV_32FC1, const_cast<float*>(score.ptr<float>()));
+    } else {
+      const Shape ss = shapeOf(score);
+      probability =
+          superPointHeatmap(score.ptr<float>(), ss.channels, ss.rows, ss.cols, c.cell_size);
+    }
+    descriptor_map_ = outs[static_cast<std::size_t>(descriptor_output_)];
   }
   keypoints =
       heatmapKeypoints(probability, input.detect_mask, c.min_probability, c.nms_radius, c.border,
                        input.content_rows, static_cast<float>(2 * c.nms_radius + 1));
-  descriptor_map_ = outs[static_cast<std::size_t>(descriptor_output_)];
 }
 
 void LearnedExtractor::describe(const PreparedImage& /*input*/,
                                 std::vector<cv::KeyPoint>& keypoints, cv::Mat& descriptors) const {
+  if (head_) {
+    descriptors = head_->descriptors(keypoints);
+    return;
+  }
   const Shape ds = shapeOf(descriptor_map_);
   if (ds.channels != dims_) {
     throw std::logic_error("learned extractor: describe() without a detect() before it");

@@ -257,7 +257,7 @@ FeatureConfig featureConfigFromYaml(const YAML::Node& node, const std::string& b
     const std::string q = p + "learned.";
     rejectUnknownKeys(n, q,
                       {"min_probability", "max_features", "nms_radius", "border", "input_multiple",
-                       "cell_size", "align_columns"});
+                       "cell_size", "align_columns", "sparse_head"});
     readKey(n, q, "min_probability", c.learned.min_probability);
     readKey(n, q, "max_features", c.learned.max_features);
     readKey(n, q, "nms_radius", c.learned.nms_radius);
@@ -265,6 +265,7 @@ FeatureConfig featureConfigFromYaml(const YAML::Node& node, const std::string& b
     readKey(n, q, "input_multiple", c.learned.input_multiple);
     readKey(n, q, "cell_size", c.learned.cell_size);
     readKey(n, q, "align_columns", c.learned.align_columns);
+    readKey(n, q, "sparse_head", c.learned.sparse_head);
   }
   std::string model;
   readKey(node, p, "model", model);

@@ -183,6 +183,10 @@ TEST(DetectorSettings, KeysOverrideThePresetAndErrorsNameKeyValueAndAllowedValue
   EXPECT_NE(settingsError("{features: {brisk: {implementation: cuda}}}")
                 .find("BRISK implementation 'cuda' is not one of ilc, opencv"),
             std::string::npos);
+  EXPECT_TRUE(s.detector.features.learned.sparse_head);
+  EXPECT_FALSE(
+      detectorSettingsFromYaml(YAML::Load("{features: {learned: {sparse_head: false}}}"), "test")
+          .detector.features.learned.sparse_head);
 
   EXPECT_EQ(settingsError("{top_k: 0}"),
             "test: invalid loop detector configuration:\n  top_k = 0 is not allowed (1 or more)");

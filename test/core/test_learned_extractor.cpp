@@ -1,6 +1,6 @@
 // The learned extractor: ALIKE-t (dense convention) on real panoramas, the SuperPoint convention
-// on a tiny ONNX model written here byte by byte, and clear errors for missing or malformed
-// models.
+// and an ALIKE-like head on tiny ONNX models written here byte by byte, the sparse head
+// (LinearHead) against the full network, and clear errors for missing or malformed models.
 
 #include <gtest/gtest.h>
 
@@ -17,7 +17,9 @@
 
 #include <opencv2/core.hpp>
 
+#include "intensity_loop_closure/core/keypoint_heatmap.h"
 #include "intensity_loop_closure/core/learned_extractor.h"
+#include "intensity_loop_closure/core/linear_head.h"
 #include "intensity_loop_closure/core/panorama_builder.h"
 #include "test_data.h"
 
@@ -125,6 +127,94 @@ std::string convModel(const std::vector<ConvOutput>& outputs, int cell) {
   }
   graph.message(11, valueInfo("image", 1));
   for (const ConvOutput& o : outputs) graph.message(12, valueInfo(o.name, o.channels));
+  Proto model;
+  model.varint(1, 7);  // ir_version
+  model.bytes(2, "ilc-test");
+  model.message(7, graph);
+  model.message(8, Proto().bytes(1, "").varint(2, 11));  // opset 11
+  return model.str();
+}
+
+Proto int64Tensor(const std::string& name, const std::vector<int64_t>& values) {
+  Proto t;
+  t.varint(1, values.size());
+  t.varint(2, 7);  // INT64
+  t.bytes(8, name);
+  t.bytes(9, std::string(reinterpret_cast<const char*>(values.data()),
+                         values.size() * sizeof(int64_t)));
+  return t;
+}
+
+Proto intAttribute(const std::string& name, int64_t value) {
+  Proto a;
+  a.bytes(1, name).varint(3, static_cast<uint64_t>(value)).varint(20, 2);  // INT
+  return a;
+}
+
+Proto stringAttribute(const std::string& name, const std::string& value) {
+  Proto a;
+  a.bytes(1, name).bytes(4, value).varint(20, 3);  // STRING
+  return a;
+}
+
+Proto node(const std::string& op, const std::vector<std::string>& inputs, const std::string& output,
+           const std::vector<Proto>& attributes = {}) {
+  Proto n;
+  for (const std::string& i : inputs) n.bytes(1, i);
+  n.bytes(2, output).bytes(3, output + "_node").bytes(4, op);
+  for (const Proto& a : attributes) n.message(5, a);
+  return n;
+}
+
+// Deterministic weights in -1..1.
+std::vector<float> weights(int count, int seed) {
+  std::vector<float> w;
+  for (int i = 0; i < count; ++i) w.push_back(std::sin(0.7f * static_cast<float>(i + 13 * seed)));
+  return w;
+}
+
+// ALIKE's head in miniature: two branches, ReLU(1x1 conv) of a full-resolution and of a
+// half-resolution block, the second upsampled x2 with @p resize_mode; concatenated; one 1x1
+// convolution with bias gives the score logit in channel 0 and 4 descriptor values in 1..4.
+constexpr int kHeadDims = 4;
+std::string alikeLikeModel(const std::string& resize_mode) {
+  const Proto pointwise = intsAttribute("kernel_shape", {1, 1});
+  Proto graph;
+  graph.message(1, conv("image", "e_w", "e_b", "e", 1));  // block 1: 1 -> 2
+  graph.message(1, node("Relu", {"e"}, "e_relu"));
+  graph.message(1, conv("image", "d_w", "d_b", "d", 2));                  // block 2: 1 -> 2, /2
+  graph.message(1, node("Conv", {"e_relu", "b1_w"}, "b1", {pointwise}));  // branch 1: 2 -> 3
+  graph.message(1, node("Relu", {"b1"}, "b1_relu"));
+  graph.message(1, node("Conv", {"d", "b2_w", "b2_b"}, "b2", {pointwise}));  // branch 2: 2 -> 3
+  graph.message(1, node("Relu", {"b2"}, "b2_relu"));
+  graph.message(1, node("Resize", {"b2_relu", "roi", "scales"}, "b2_up",
+                        {stringAttribute("mode", "linear"),
+                         stringAttribute("coordinate_transformation_mode", resize_mode)}));
+  graph.message(1, node("Concat", {"b1_relu", "b2_up"}, "cat", {intAttribute("axis", 1)}));
+  graph.message(1, node("Conv", {"cat", "h_w", "h_b"}, "h", {pointwise}));  // head: 6 -> 5
+  graph.message(1, node("Slice", {"h", "s_start", "s_end", "axis"}, "logit"));
+  graph.message(1, node("Sigmoid", {"logit"}, "scores"));
+  graph.message(1, node("Slice", {"h", "d_start", "d_end", "axis"}, "descriptors"));
+  graph.bytes(2, "alike_like");
+  graph.message(5, tensor("e_w", {2, 1, 1, 1}, {4.0f, -3.0f}));
+  graph.message(5, tensor("e_b", {2}, {-1.0f, 2.5f}));
+  graph.message(5, tensor("d_w", {2, 1, 2, 2}, weights(8, 1)));
+  graph.message(5, tensor("d_b", {2}, {0.1f, -0.2f}));
+  graph.message(5, tensor("b1_w", {3, 2, 1, 1}, weights(6, 2)));
+  graph.message(5, tensor("b2_w", {3, 2, 1, 1}, weights(6, 3)));
+  graph.message(5, tensor("b2_b", {3}, {0.3f, -0.1f, 0.2f}));
+  graph.message(5, tensor("roi", {0}, {}));
+  graph.message(5, tensor("scales", {4}, {1.0f, 1.0f, 2.0f, 2.0f}));
+  graph.message(5, tensor("h_w", {kHeadDims + 1, 6, 1, 1}, weights(6 * (kHeadDims + 1), 4)));
+  graph.message(5, tensor("h_b", {kHeadDims + 1}, {-0.5f, 0.1f, 0.2f, 0.3f, 0.4f}));
+  graph.message(5, int64Tensor("s_start", {0}));
+  graph.message(5, int64Tensor("s_end", {1}));
+  graph.message(5, int64Tensor("d_start", {1}));
+  graph.message(5, int64Tensor("d_end", {kHeadDims + 1}));
+  graph.message(5, int64Tensor("axis", {1}));
+  graph.message(11, valueInfo("image", 1));
+  graph.message(12, valueInfo("scores", 1));
+  graph.message(12, valueInfo("descriptors", kHeadDims));
   Proto model;
   model.varint(1, 7);  // ir_version
   model.bytes(2, "ilc-test");
@@ -307,6 +397,138 @@ TEST(LearnedExtractor, SuperPointConventionFindsTheBrightPixelsAndSamplesTheirCe
 }
 
 // ---------------------------------------------------------------------------------------------
+// The sparse head (LinearHead) against the full network
+// ---------------------------------------------------------------------------------------------
+
+cv::Mat texture(int rows, int cols) {
+  cv::Mat image(rows, cols, CV_8UC1);
+  for (int r = 0; r < rows; ++r) {
+    for (int c = 0; c < cols; ++c) {
+      const double v = 127.5 + 60.0 * std::sin(0.31 * c + 0.17 * r) +
+                       60.0 * std::cos(0.11 * c * std::sin(0.05 * r + 0.3));
+      image.at<uint8_t>(r, c) = cv::saturate_cast<uint8_t>(v);
+    }
+  }
+  return image;
+}
+
+// Keypoints of @p a found at the same pixel in @p b, and the largest descriptor difference
+// between the two.
+struct Agreement {
+  double same_pixel = 0.0;
+  float worst_descriptor = 0.0f;
+  float worst_response = 0.0f;
+};
+
+Agreement agreement(const Features& a, const Features& b) {
+  Agreement out;
+  std::size_t same = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    for (std::size_t j = 0; j < b.size(); ++j) {
+      if (a.keypoints[i].pixel != b.keypoints[j].pixel) continue;
+      ++same;
+      out.worst_response =
+          std::max(out.worst_response, std::abs(a.keypoints[i].response - b.keypoints[j].response));
+      for (int d = 0; d < a.descriptors.cols; ++d) {
+        out.worst_descriptor = std::max(out.worst_descriptor,
+                                        std::abs(a.descriptors.at<float>(static_cast<int>(i), d) -
+                                                 b.descriptors.at<float>(static_cast<int>(j), d)));
+      }
+      break;
+    }
+  }
+  out.same_pixel = a.size() == 0 ? 0.0 : static_cast<double>(same) / static_cast<double>(a.size());
+  return out;
+}
+
+TEST(LearnedExtractor, SparseHeadOfAnAlikeLikeModelEqualsTheFullNetwork) {
+  TempDir dir;
+  const FeatureConfig c = learnedConfig(dir.write("aligned.onnx", alikeLikeModel("align_corners")));
+  const LearnedExtractor sparse(c);
+  ASSERT_TRUE(sparse.sparseHead()) << sparse.sparseHeadNote();
+  std::printf("ALIKE-like model: sparse head within %.2g of the network\n",
+              sparse.sparseHeadDifference());
+  EXPECT_LT(sparse.sparseHeadDifference(), 1e-5);
+  EXPECT_EQ(sparse.descriptorFormat(), (DescriptorFormat{DescriptorKind::kFloat, kHeadDims}));
+  FeatureConfig off = c;
+  off.learned.sparse_head = false;
+  const LearnedExtractor full(off);
+  EXPECT_FALSE(full.sparseHead());
+
+  const cv::Mat image = texture(64, 256);
+  const Features a = sparse.extract(image);
+  const Features b = full.extract(image);
+  ASSERT_GT(a.size(), 50U);
+  ASSERT_EQ(a.size(), b.size());
+  const Agreement m = agreement(a, b);
+  std::printf(
+      "%zu keypoints, %.4f at the same pixel, responses within %.2g, descriptors within "
+      "%.2g\n",
+      a.size(), m.same_pixel, static_cast<double>(m.worst_response),
+      static_cast<double>(m.worst_descriptor));
+  EXPECT_EQ(m.same_pixel, 1.0);
+  EXPECT_LT(m.worst_response, 1e-5f);
+  EXPECT_LT(m.worst_descriptor, 1e-5f);
+}
+
+TEST(LearnedExtractor, AHeadThatOnlyLooksLikeAlikesRunsTheFullNetwork) {
+  // The same graph with half-pixel upsampling: find() accepts its shape, calibrate() measures
+  // the difference (LinearHead upsamples with align_corners), and the extractor keeps the full
+  // network.
+  TempDir dir;
+  const LearnedExtractor e(learnedConfig(dir.write("half.onnx", alikeLikeModel("half_pixel"))));
+  EXPECT_FALSE(e.sparseHead());
+  std::printf("half-pixel upsampling: %s\n", e.sparseHeadNote().c_str());
+  EXPECT_GT(e.sparseHeadDifference(), 1e-3);
+  EXPECT_NE(e.sparseHeadNote().find("differs from the network's outputs"), std::string::npos)
+      << e.sparseHeadNote();
+  EXPECT_GT(e.extract(texture(64, 256)).size(), 50U);
+  // The SuperPoint convention has no such head.
+  const LearnedExtractor sp(
+      learnedConfig(dir.write("sp.onnx", convModel(superPointOutputs(), kCell))));
+  EXPECT_FALSE(sp.sparseHead());
+  EXPECT_NE(sp.sparseHeadNote().find("SuperPoint"), std::string::npos) << sp.sparseHeadNote();
+}
+
+TEST(LearnedExtractor, SparseAlikeHeadSamplesBetweenPixelsAsTheDenseMap) {
+  if (alikeModel().empty()) GTEST_SKIP() << "shared models not found";
+  ILC_SHARED_DATA_OR_SKIP(data);
+  cv::dnn::Net net = cv::dnn::readNetFromONNX(alikeModel());
+  std::string why_not;
+  std::optional<LinearHead> head = LinearHead::find(net, "scores", "descriptors", why_not);
+  ASSERT_TRUE(head.has_value()) << why_not;
+  EXPECT_EQ(head->channels(), 64);
+  const PanoramaBuilder builder(test::sensorPreset("hdl64e"));
+  const Panorama p = builder.build(test::loadKittiScan(0).view());
+  const cv::Mat blob = cv::dnn::blobFromImage(p.intensity.colRange(0, 512), 1.0 / 255.0);
+  std::vector<std::string> names = {"scores", "descriptors"};
+  names.insert(names.end(), head->sourceNames().begin(), head->sourceNames().end());
+  net.setInput(blob);
+  std::vector<cv::Mat> outs;
+  net.forward(outs, names);
+  const std::vector<cv::Mat> sources(outs.begin() + 2, outs.end());
+  const double difference = head->calibrate(sources, outs[0], outs[1]);
+  std::printf("ALIKE-t, KITTI frame 0 (64 x 512): sparse head within %.2g of the network\n",
+              difference);
+  EXPECT_LT(difference, 1e-4);
+  ASSERT_EQ(head->dims(), 64);
+
+  // Scores at every pixel.
+  const cv::Mat probability = head->scores(sources, 64, 512);
+  const cv::Mat expected(64, 512, CV_32F, outs[0].ptr<float>());
+  EXPECT_LT(cv::norm(probability, expected, cv::NORM_INF), 1e-5);
+  // Descriptors at pixels and between them, at the borders and beyond (clamped).
+  std::vector<cv::KeyPoint> points;
+  for (float x : {0.0f, 3.25f, 100.0f, 255.5f, 510.75f, 511.0f, 600.0f}) {
+    for (float y : {-2.0f, 0.0f, 4.5f, 31.0f, 40.125f, 63.0f}) points.emplace_back(x, y, 5.0f);
+  }
+  const cv::Mat got = head->descriptors(points);
+  const cv::Mat want = sampleDescriptors(outs[1].ptr<float>(), 64, 64, 512, points, 1.0f, 0.0f);
+  ASSERT_EQ(got.size(), want.size());
+  EXPECT_LT(cv::norm(got, want, cv::NORM_INF), 1e-5);
+}
+
+// ---------------------------------------------------------------------------------------------
 // ALIKE-t (dense convention) on real panoramas
 // ---------------------------------------------------------------------------------------------
 
@@ -345,6 +567,36 @@ TEST(LearnedExtractor, AlikeOnRealPanoramas) {
   const Features h = extractor.extract(p.intensity.rowRange(0, 50), p.mask.rowRange(0, 50));
   EXPECT_EQ(h.size(), 300U);
   for (const Keypoint& k : h.keypoints) EXPECT_LE(k.pixel.y, 45.0f);
+}
+
+TEST(LearnedExtractor, SparseAlikeHeadGivesTheFullNetworksFeatures) {
+  ILC_SHARED_DATA_OR_SKIP(data);
+  if (alikeModel().empty()) GTEST_SKIP() << "shared models not found";
+  const LearnedExtractor sparse(learnedConfig(alikeModel()));
+  ASSERT_TRUE(sparse.sparseHead()) << sparse.sparseHeadNote();
+  std::printf("ALIKE-t: sparse head within %.2g of the network on the test input\n",
+              sparse.sparseHeadDifference());
+  EXPECT_LT(sparse.sparseHeadDifference(), 1e-4);
+  FeatureConfig off = learnedConfig(alikeModel());
+  off.learned.sparse_head = false;
+  const LearnedExtractor full(off);
+  const PanoramaBuilder builder(test::sensorPreset("hdl64e"));
+  for (int frame : {0, 15}) {
+    const Panorama p = builder.build(test::loadKittiScan(frame).view());
+    const Features a = sparse.extract(p);
+    const Features b = full.extract(p);
+    const Agreement m = agreement(a, b);
+    std::printf(
+        "KITTI frame %d: %zu / %zu keypoints, %.4f at the same pixel, responses within "
+        "%.2g, descriptors within %.2g\n",
+        frame, a.size(), b.size(), m.same_pixel, static_cast<double>(m.worst_response),
+        static_cast<double>(m.worst_descriptor));
+    EXPECT_EQ(a.size(), b.size());
+    // Float rounding may swap two keypoints of equal probability at the 300th place.
+    EXPECT_GE(m.same_pixel, 0.99);
+    EXPECT_LT(m.worst_response, 1e-5f);
+    EXPECT_LT(m.worst_descriptor, 1e-4f);
+  }
 }
 
 }  // namespace

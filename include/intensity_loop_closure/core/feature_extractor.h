@@ -107,6 +107,13 @@ struct LearnedConfig {
   /// a network is not shift-equivariant, so without it a yaw rotation by whole columns changes
   /// its features (measured: 0.81-0.95 kept, depending on the shift).
   bool align_columns = true;
+  /// Dense models with an ALIKE head (a 1x1 convolution of upsampled branches, see LinearHead):
+  /// compute the score map from the branches at their own resolution and descriptors at the
+  /// keypoints only, instead of the network's full-resolution head. Same results up to float
+  /// rounding (checked against the full network when the model is loaded). ALIKE-t: 15.6
+  /// instead of 48.3 ms per 64x1024 panorama (bench_features). Models without such a head run
+  /// the full network.
+  bool sparse_head = true;
 };
 
 /// @brief Everything that shapes the features of a panorama. The defaults are the paper's

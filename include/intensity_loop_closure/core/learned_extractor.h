@@ -4,12 +4,15 @@
 /// two output conventions found in practice: ALIKE's dense score and descriptor maps, and
 /// SuperPoint's cell logits at 1/8 resolution with coarse descriptors.
 
+#include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <opencv2/dnn.hpp>
 
 #include "intensity_loop_closure/core/feature_extractor.h"
+#include "intensity_loop_closure/core/linear_head.h"
 
 namespace ilc {
 
@@ -20,6 +23,10 @@ namespace ilc {
 /// The model is loaded and run once on a small test input at construction: a missing,
 /// unreadable or malformed file, or outputs that fit neither convention, throw
 /// std::invalid_argument naming the file and what was found. Input: float 1x1xHxW, intensity / 255.
+///
+/// With FeatureConfig::learned.sparse_head, a dense model whose head LinearHead finds in the graph,
+/// and which gives the same outputs as the full network on the test input (within 1e-4), runs
+/// only up to the head's branch sources; the head is evaluated by LinearHead.
 class LearnedExtractor : public FeatureExtractor {
  public:
   explicit LearnedExtractor(const FeatureConfig& config);
@@ -28,6 +35,13 @@ class LearnedExtractor : public FeatureExtractor {
   std::string name() const override { return "learned"; }
   /// @brief The convention in use (never kAuto).
   LearnedConvention convention() const { return convention_; }
+  /// @brief Whether the head is evaluated by LinearHead (see the class comment).
+  bool sparseHead() const { return head_.has_value(); }
+  /// @brief Why the full network runs although sparse_head is set (empty otherwise).
+  const std::string& sparseHeadNote() const { return sparse_head_note_; }
+  /// @brief The largest difference between LinearHead and the full network on the test input
+  /// (LinearHead::calibrate()), or NaN when no head was found.
+  double sparseHeadDifference() const { return sparse_head_difference_; }
 
  protected:
   /// Runs the network and keeps its descriptor map for describe().
@@ -40,8 +54,10 @@ class LearnedExtractor : public FeatureExtractor {
   bool alignsColumns() const override { return config().learned.align_columns; }
 
  private:
-  /// Runs the network; returns the outputs in the order of output_names_.
-  std::vector<cv::Mat> forward(const cv::Mat& blob) const;
+  /// Runs the network; returns the outputs in the order of @p names.
+  std::vector<cv::Mat> forward(const cv::Mat& blob, const std::vector<std::string>& names) const;
+  /// Finds and checks the sparse head on the test input @p blob; sets head_ or the note.
+  void setUpSparseHead(const cv::Mat& blob);
 
   mutable cv::dnn::Net net_;  // forward() changes the network's internal buffers
   std::vector<std::string> output_names_;
@@ -50,6 +66,9 @@ class LearnedExtractor : public FeatureExtractor {
   int descriptor_output_ = 1;       // index in output_names_
   int dims_ = 0;                    // descriptor values
   mutable cv::Mat descriptor_map_;  // the last detect()'s 1 x D x h x w output
+  std::optional<LinearHead> head_;  // keeps the last detect()'s branch features
+  std::string sparse_head_note_;
+  double sparse_head_difference_ = std::numeric_limits<double>::quiet_NaN();
 };
 
 }  // namespace ilc
