@@ -30,7 +30,7 @@ const ilc::Panorama& kittiPanorama(int rows) {
   return it->second;
 }
 
-enum Variant { kPaper, kUpsampled, kNativeDetector, kOpenCvPyramid, kOpenCvBrisk };
+enum Variant { kPaper, kUpsampled, kNativeDetector, kOpenCvPyramid, kOpenCvBrisk, kFullHead };
 
 void extract(benchmark::State& state, ilc::ExtractorType type, Variant variant) {
   if (ilc::test::sharedDataDir().empty()) {
@@ -49,6 +49,7 @@ void extract(benchmark::State& state, ilc::ExtractorType type, Variant variant) 
   if (variant == kUpsampled) config.vertical_upsample = 2;
   if (variant == kOpenCvPyramid) config.orb.pyramid = ilc::OrbPyramid::kOpenCv;
   if (variant == kOpenCvBrisk) config.brisk.implementation = ilc::BriskImplementation::kOpenCv;
+  if (variant == kFullHead) config.learned.sparse_head = false;
   if (variant == kNativeDetector) {
     config.brisk.detector = ilc::KeypointDetector::kNative;
     config.surf.detector = ilc::KeypointDetector::kNative;
@@ -79,6 +80,10 @@ void BM_BriskNative(benchmark::State& s) {
 void BM_FastSurf(benchmark::State& s) { extract(s, ilc::ExtractorType::kSurf, kPaper); }
 void BM_HessianSurf(benchmark::State& s) { extract(s, ilc::ExtractorType::kSurf, kNativeDetector); }
 void BM_LearnedAlikeT(benchmark::State& s) { extract(s, ilc::ExtractorType::kLearned, kPaper); }
+// The network's own full-resolution head instead of LinearHead (learned.sparse_head: false).
+void BM_LearnedAlikeTFullHead(benchmark::State& s) {
+  extract(s, ilc::ExtractorType::kLearned, kFullHead);
+}
 
 BENCHMARK(BM_FastOrb)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FastOrbUpsampled)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
@@ -89,6 +94,7 @@ BENCHMARK(BM_BriskNative)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FastSurf)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_HessianSurf)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LearnedAlikeT)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LearnedAlikeTFullHead)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -10,6 +10,7 @@
 #include "commands.h"
 #include "feature_options.h"
 #include "input_loader.h"
+#include "intensity_loop_closure/core/learned_extractor.h"
 #include "intensity_loop_closure/core/panorama_builder.h"
 
 namespace ilc {
@@ -65,6 +66,10 @@ void runFeatures(const FeaturesCommandOptions& o) {
     for (const Keypoint& k : f.keypoints) with_point += k.has_point ? 1U : 0U;
     j["keypoints_with_3d_point"] = with_point;
     j["time_ms"] = ms;
+    if (const auto* learned = dynamic_cast<const LearnedExtractor*>(extractor.get())) {
+      j["sparse_head"] = learned->sparseHead();
+      if (!learned->sparseHead()) j["sparse_head_note"] = learned->sparseHeadNote();
+    }
     if (!o.out.empty()) j["out"] = o.out;
     std::cout << j.dump() << "\n";
   } else {

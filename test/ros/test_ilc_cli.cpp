@@ -104,6 +104,11 @@ TEST(IlcCli, FeaturesOfAScanForEveryExtractor) {
     EXPECT_GE(j["keypoints"].get<int>(), 150) << c.extractor;
     EXPECT_EQ(j["keypoints_with_3d_point"], j["keypoints"]);
     EXPECT_GT(j["time_ms"].get<double>(), 0.0);
+    // ALIKE-t's head is evaluated by LinearHead (learned.sparse_head, on by default).
+    EXPECT_EQ(j.contains("sparse_head"), std::string(c.extractor) == "learned") << c.extractor;
+    if (j.contains("sparse_head")) {
+      EXPECT_EQ(j["sparse_head"], true) << j.dump();
+    }
     const cv::Mat drawn = cv::imread(png, cv::IMREAD_COLOR);
     EXPECT_EQ(drawn.cols, 1024);
     EXPECT_EQ(drawn.rows, 256);  // rows repeated to at least 256 for drawing
