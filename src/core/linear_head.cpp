@@ -112,6 +112,12 @@ void addUpsampled(const float* map, int h, int w, cv::Mat& out) {
   }
 }
 
+cv::Mat sigmoid(const cv::Mat& logit) {
+  cv::Mat p;
+  cv::exp(-logit, p);
+  return 1.0 / (1.0 + p);
+}
+
 }  // namespace
 
 std::optional<LinearHead> LinearHead::find(cv::dnn::Net& net, const std::string& score_output,
@@ -258,7 +264,7 @@ double LinearHead::calibrate(const std::vector<cv::Mat>& sources, const cv::Mat&
                 nullptr, &largest);
   const double descriptor_scale = std::max(1.0, largest);
 
-  (void)scores(sources, s.rows, s.cols);  // evaluates the branches
+  evaluateBranches(sources, s.rows, s.cols);
   std::vector<cv::Mat> channels;
   for (int k = 0; k < head_.rows; ++k) channels.push_back(denseChannel(k, s.rows, s.cols));
 
@@ -266,10 +272,8 @@ double LinearHead::calibrate(const std::vector<cv::Mat>& sources, const cv::Mat&
   double worst = 0.0;
   double best = HUGE_VAL;
   for (int k = 0; k < head_.rows; ++k) {
-    cv::Mat p;
-    cv::exp(-channels[static_cast<std::size_t>(k)], p);
-    p = 1.0 / (1.0 + p);
-    const double e = cv::norm(p, expected_score, cv::NORM_INF);
+    const double e =
+        cv::norm(sigmoid(channels[static_cast<std::size_t>(k)]), expected_score, cv::NORM_INF);
     if (e < best) {
       best = e;
       score_channel_ = k;
@@ -296,7 +300,7 @@ double LinearHead::calibrate(const std::vector<cv::Mat>& sources, const cv::Mat&
   return worst;
 }
 
-cv::Mat LinearHead::scores(const std::vector<cv::Mat>& sources, int rows, int cols) const {
+void LinearHead::evaluateBranches(const std::vector<cv::Mat>& sources, int rows, int cols) const {
   if (sources.size() != branches_.size()) {
     throw std::runtime_error("linear head: " + std::to_string(sources.size()) + " sources for " +
                              std::to_string(branches_.size()) + " branches");
@@ -304,12 +308,12 @@ cv::Mat LinearHead::scores(const std::vector<cv::Mat>& sources, int rows, int co
   for (std::size_t i = 0; i < branches_.size(); ++i) evaluate(branches_[i], sources[i]);
   rows_ = rows;
   cols_ = cols;
-  if (score_channel_ < 0) return {};  // calibrate() picks the channel
-  cv::Mat logit = denseChannel(score_channel_, rows, cols);
-  cv::Mat probability;
-  cv::exp(-logit, probability);
-  probability = 1.0 / (1.0 + probability);
-  return probability;
+}
+
+cv::Mat LinearHead::scores(const std::vector<cv::Mat>& sources, int rows, int cols) const {
+  if (score_channel_ < 0) throw std::logic_error("linear head: scores() before calibrate()");
+  evaluateBranches(sources, rows, cols);
+  return sigmoid(denseChannel(score_channel_, rows, cols));
 }
 
 void LinearHead::sampleConcatenation(float x, float y, int rows, int cols, float* out) const {

@@ -107,6 +107,16 @@ Proto valueInfo(const std::string& name, int64_t channels) {
   return v;
 }
 
+// An ONNX model (IR 7, opset 11) of @p graph, serialised.
+std::string modelBytes(const Proto& graph) {
+  Proto model;
+  model.varint(1, 7);  // ir_version
+  model.bytes(2, "ilc-test");
+  model.message(7, graph);
+  model.message(8, Proto().bytes(1, "").varint(2, 11));  // opset 11
+  return model.str();
+}
+
 struct ConvOutput {
   std::string name;
   int channels;
@@ -127,12 +137,7 @@ std::string convModel(const std::vector<ConvOutput>& outputs, int cell) {
   }
   graph.message(11, valueInfo("image", 1));
   for (const ConvOutput& o : outputs) graph.message(12, valueInfo(o.name, o.channels));
-  Proto model;
-  model.varint(1, 7);  // ir_version
-  model.bytes(2, "ilc-test");
-  model.message(7, graph);
-  model.message(8, Proto().bytes(1, "").varint(2, 11));  // opset 11
-  return model.str();
+  return modelBytes(graph);
 }
 
 Proto int64Tensor(const std::string& name, const std::vector<int64_t>& values) {
@@ -215,12 +220,7 @@ std::string alikeLikeModel(const std::string& resize_mode) {
   graph.message(11, valueInfo("image", 1));
   graph.message(12, valueInfo("scores", 1));
   graph.message(12, valueInfo("descriptors", kHeadDims));
-  Proto model;
-  model.varint(1, 7);  // ir_version
-  model.bytes(2, "ilc-test");
-  model.message(7, graph);
-  model.message(8, Proto().bytes(1, "").varint(2, 11));  // opset 11
-  return model.str();
+  return modelBytes(graph);
 }
 
 constexpr int kCell = 8;

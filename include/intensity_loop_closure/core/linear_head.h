@@ -53,7 +53,8 @@ class LinearHead {
 
   /// @brief Branch features from @p sources (sourceNames() order) for a @p rows x @p cols
   /// network input, kept for descriptors(); returns the score probabilities (CV_32FC1,
-  /// rows x cols). Throws std::runtime_error on shapes that do not fit.
+  /// rows x cols). Throws std::runtime_error on shapes that do not fit, std::logic_error
+  /// before calibrate().
   cv::Mat scores(const std::vector<cv::Mat>& sources, int rows, int cols) const;
 
   /// @brief Descriptors of the last scores() call, sampled bilinearly at @p keypoints (pixel
@@ -76,6 +77,8 @@ class LinearHead {
 
   /// F_b of @p source (1 x in x h x w).
   void evaluate(const Branch& b, const cv::Mat& source) const;
+  /// Every branch's F_b for a rows x cols input, kept for denseChannel() and descriptors().
+  void evaluateBranches(const std::vector<cv::Mat>& sources, int rows, int cols) const;
   /// Head output channel @p k at every pixel of a rows x cols input (calibration only).
   cv::Mat denseChannel(int k, int rows, int cols) const;
   /// The C values of the concatenation at @p x, @p y (bilinear between pixels), into @p out.
