@@ -127,6 +127,7 @@ set(ILC_CORE_SOURCES
   # evaluation (issue 9)
   src/core/ground_truth.cpp
   src/core/evaluation.cpp
+  src/core/closure_evaluation.cpp
   src/core/detector_evaluation.cpp
 )
 add_library(ilc_core ${ILC_CORE_SOURCES})
@@ -211,6 +212,7 @@ set(ILC_CORE_TESTS
   # evaluation (issue 9)
   ground_truth
   evaluation
+  closure_evaluation
   detector_evaluation
 )
 if(ILC_CORE_ONLY)

@@ -260,6 +260,19 @@ void DetectorEvaluation::processPanorama(const Panorama& panorama, double stamp,
       o.accepted_score = best->score;
       o.inliers = best->inliers;
     }
+    if (entries_[k].detector.verification) {
+      for (const LoopClosure& c : r.loop_closures) {
+        AcceptedClosure a;
+        a.match = scanOf(c.match_id);
+        a.score = c.score;
+        a.inliers = c.inliers;
+        a.transform = c.transform;
+        a.covariance = c.covariance;
+        a.rotation_sd = c.rotation_sd;
+        a.geometry = c.geometry;
+        o.closures.push_back(a);
+      }
+    }
     outcomes_[k].push_back(o);
   }
   stamps_.push_back(stamp);

@@ -4,10 +4,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <numeric>
 #include <random>
 #include <sstream>
 #include <stdexcept>
+#include <tuple>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 
 namespace ilc {
@@ -64,6 +68,14 @@ std::vector<std::string> VerifierConfig::validate() const {
     bad("min_inlier_ratio", min_inlier_ratio, "0 to 1");
   }
   if (!(min_sample_spread >= 0.0)) bad("min_sample_spread", min_sample_spread, "0 or more metres");
+  if (!(max_near_fraction >= 0.0 && max_near_fraction <= 1.0))
+    bad("max_near_fraction", max_near_fraction, "0 (off) to 1");
+  if (!(near_range >= 0.0)) bad("near_range", near_range, "0 or more metres");
+  if (!(min_azimuth_span >= 0.0 && min_azimuth_span <= 360.0))
+    bad("min_azimuth_span", min_azimuth_span, "0 (off) to 360 degrees");
+  if (!(min_line_spread >= 0.0)) bad("min_line_spread", min_line_spread, "0 (off) or more metres");
+  if (!(min_height_spread >= 0.0))
+    bad("min_height_spread", min_height_spread, "0 (off) or more metres");
   if (refine_iterations < 0 || refine_iterations > 100)
     bad("refine_iterations", refine_iterations, "0 to 100");
   return problems;
@@ -96,8 +108,87 @@ Eigen::Isometry3d fitRigid(const std::vector<Eigen::Vector3d>& src,
 }
 
 double rotationStdDevDeg(const Eigen::Matrix<double, 6, 6>& covariance) {
-  const double variance = covariance.diagonal().tail<3>().maxCoeff();
-  return std::sqrt(std::max(variance, 0.0)) * 180.0 / M_PI;
+  const Eigen::Matrix3d block = covariance.bottomRightCorner<3, 3>();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(0.5 * (block + block.transpose()),
+                                                           Eigen::EigenvaluesOnly);
+  return std::sqrt(std::max(eig.eigenvalues().maxCoeff(), 0.0)) * 180.0 / M_PI;
+}
+
+double symmetricRotationStdDevDeg(const Eigen::Isometry3d& transform,
+                                  const std::vector<Eigen::Vector3d>& src,
+                                  const std::vector<Eigen::Vector3d>& dst,
+                                  const std::vector<int>& indices) {
+  if (indices.size() < 3) return std::numeric_limits<double>::infinity();
+  // With the translation free, the rotation's information is sum_i [c_i]x^T [c_i]x over the
+  // centred points (the Schur complement of the fit's J^T J); [c]x^T [c]x = |c|^2 I - c c^T.
+  // Taken over both sets (query points in the match frame, match points), a swap of the sides
+  // only rotates M by R^T: same eigenvalues.
+  Eigen::Vector3d mean_s = Eigen::Vector3d::Zero(), mean_d = Eigen::Vector3d::Zero();
+  double ssr = 0.0;
+  for (int i : indices) {
+    const Eigen::Vector3d a = transform * src[static_cast<std::size_t>(i)];
+    const Eigen::Vector3d& b = dst[static_cast<std::size_t>(i)];
+    mean_s += a;
+    mean_d += b;
+    ssr += (a - b).squaredNorm();
+  }
+  const double n = static_cast<double>(indices.size());
+  mean_s /= n;
+  mean_d /= n;
+  Eigen::Matrix3d m = Eigen::Matrix3d::Zero();
+  for (int i : indices) {
+    const Eigen::Vector3d a = transform * src[static_cast<std::size_t>(i)] - mean_s;
+    const Eigen::Vector3d b = dst[static_cast<std::size_t>(i)] - mean_d;
+    m += 0.5 * (a.squaredNorm() * Eigen::Matrix3d::Identity() - a * a.transpose());
+    m += 0.5 * (b.squaredNorm() * Eigen::Matrix3d::Identity() - b * b.transpose());
+  }
+  const double dof = 3.0 * n - 6.0;
+  const double sigma2 = dof > 0.0 ? std::max(ssr / dof, 1e-6) : 1.0;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(m, Eigen::EigenvaluesOnly);
+  const double lambda = eig.eigenvalues().minCoeff();
+  if (!(lambda > 0.0)) return std::numeric_limits<double>::infinity();
+  return std::sqrt(sigma2 / lambda) * 180.0 / M_PI;
+}
+
+InlierGeometry inlierGeometry(const std::vector<Eigen::Vector3d>& points,
+                              const std::vector<int>& indices, double near_range) {
+  InlierGeometry g;
+  if (indices.empty()) return g;
+  const double n = static_cast<double>(indices.size());
+  std::vector<double> azimuths, heights;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  std::size_t near = 0;
+  for (int i : indices) {
+    const Eigen::Vector3d& p = points[static_cast<std::size_t>(i)];
+    if (p.norm() < near_range) ++near;
+    azimuths.push_back(std::atan2(p.y(), p.x()) * 180.0 / M_PI);
+    heights.push_back(p.z());
+    mean += p;
+  }
+  mean /= n;
+  g.near_fraction = static_cast<double>(near) / n;
+  std::sort(azimuths.begin(), azimuths.end());
+  double gap = 360.0 - (azimuths.back() - azimuths.front());  // across +-180
+  for (std::size_t k = 1; k < azimuths.size(); ++k)
+    gap = std::max(gap, azimuths[k] - azimuths[k - 1]);
+  g.azimuth_span_deg = 360.0 - gap;
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (int i : indices) {
+    const Eigen::Vector3d c = points[static_cast<std::size_t>(i)] - mean;
+    cov += c * c.transpose();
+  }
+  cov /= n;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov, Eigen::EigenvaluesOnly);
+  g.line_spread = std::sqrt(std::max(eig.eigenvalues()(1), 0.0));  // ascending order
+  std::sort(heights.begin(), heights.end());
+  const auto at = [&](double q) {
+    const double pos = q * (n - 1.0);
+    const auto lo = static_cast<std::size_t>(std::floor(pos));
+    const std::size_t hi = std::min(lo + 1, heights.size() - 1);
+    return heights[lo] + (pos - static_cast<double>(lo)) * (heights[hi] - heights[lo]);
+  };
+  g.height_spread = at(0.9) - at(0.1);
+  return g;
 }
 
 Eigen::Matrix<double, 6, 6> fitCovariance(const Eigen::Isometry3d& transform,
@@ -128,11 +219,31 @@ GeometricVerifier::GeometricVerifier(const VerifierConfig& config) : config_(con
   throwIfProblems(config_.validate(), "verification");
 }
 
-VerificationResult GeometricVerifier::verify(const std::vector<Eigen::Vector3d>& query,
-                                             const std::vector<Eigen::Vector3d>& match) const {
-  if (query.size() != match.size()) {
-    throw std::invalid_argument("verify: " + std::to_string(query.size()) + " query points but " +
-                                std::to_string(match.size()) + " match points");
+VerificationResult GeometricVerifier::verify(const std::vector<Eigen::Vector3d>& query_in,
+                                             const std::vector<Eigen::Vector3d>& match_in) const {
+  if (query_in.size() != match_in.size()) {
+    throw std::invalid_argument("verify: " + std::to_string(query_in.size()) +
+                                " query points but " + std::to_string(match_in.size()) +
+                                " match points");
+  }
+  // The pairs in an order that swapping the sides does not change (by the sum of the two
+  // points, which is symmetric), so that RANSAC draws the same samples for (A, B) and (B, A).
+  std::vector<int> order(query_in.size());
+  std::iota(order.begin(), order.end(), 0);
+  const auto key = [&](int i) {
+    const Eigen::Vector3d sum =
+        query_in[static_cast<std::size_t>(i)] + match_in[static_cast<std::size_t>(i)];
+    const double norms = query_in[static_cast<std::size_t>(i)].squaredNorm() +
+                         match_in[static_cast<std::size_t>(i)].squaredNorm();
+    return std::make_tuple(sum.x(), sum.y(), sum.z(), norms);
+  };
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return key(a) < key(b); });
+  std::vector<Eigen::Vector3d> query, match;
+  query.reserve(order.size());
+  match.reserve(order.size());
+  for (int i : order) {
+    query.push_back(query_in[static_cast<std::size_t>(i)]);
+    match.push_back(match_in[static_cast<std::size_t>(i)]);
   }
   VerificationResult result;
   const int n = static_cast<int>(query.size());
@@ -208,16 +319,42 @@ VerificationResult GeometricVerifier::verify(const std::vector<Eigen::Vector3d>&
   }
   result.rmse = std::sqrt(ssr / std::max(1, result.inliers));
   result.covariance = fitCovariance(best_t, query, match, inliers);
-  result.inlier_indices = std::move(inliers);
+  result.rotation_sd = symmetricRotationStdDevDeg(best_t, query, match, inliers);
+  {
+    const InlierGeometry gq = inlierGeometry(query, inliers, config_.near_range);
+    const InlierGeometry gm = inlierGeometry(match, inliers, config_.near_range);
+    result.geometry.near_fraction = std::max(gq.near_fraction, gm.near_fraction);
+    result.geometry.azimuth_span_deg = std::min(gq.azimuth_span_deg, gm.azimuth_span_deg);
+    result.geometry.line_spread = std::min(gq.line_spread, gm.line_spread);
+    result.geometry.height_spread = std::min(gq.height_spread, gm.height_spread);
+  }
+  result.inlier_indices.clear();
+  for (int i : inliers) result.inlier_indices.push_back(order[static_cast<std::size_t>(i)]);
+  std::sort(result.inlier_indices.begin(), result.inlier_indices.end());
+  const InlierGeometry& g = result.geometry;
+  const auto text = [](double v) {
+    std::ostringstream out;
+    out.precision(3);
+    out << v;
+    return out.str();
+  };
   if (result.inliers < config_.min_inliers) {
     result.reason = "too few inliers (" + std::to_string(result.inliers) + " < " +
                     std::to_string(config_.min_inliers) + ")";
   } else if (result.inlier_ratio < config_.min_inlier_ratio) {
     result.reason = "inlier ratio too low (" + std::to_string(result.inlier_ratio) + ")";
-  } else if (const double sd = rotationStdDevDeg(result.covariance);
-             config_.max_rotation_sd > 0.0 && sd > config_.max_rotation_sd) {
-    result.reason = "rotation not determined (standard deviation " + std::to_string(sd) +
-                    " deg > " + std::to_string(config_.max_rotation_sd) + ")";
+  } else if (config_.max_rotation_sd > 0.0 && !(result.rotation_sd <= config_.max_rotation_sd)) {
+    result.reason = "rotation not determined (standard deviation " + text(result.rotation_sd) +
+                    " deg > " + text(config_.max_rotation_sd) + ")";
+  } else if (config_.max_near_fraction > 0.0 && g.near_fraction > config_.max_near_fraction) {
+    result.reason = "inliers near the sensor (" + text(100.0 * g.near_fraction) + " % within " +
+                    text(config_.near_range) + " m)";
+  } else if (config_.min_azimuth_span > 0.0 && g.azimuth_span_deg < config_.min_azimuth_span) {
+    result.reason = "inliers in one azimuth sector (" + text(g.azimuth_span_deg) + " deg)";
+  } else if (config_.min_line_spread > 0.0 && g.line_spread < config_.min_line_spread) {
+    result.reason = "inliers on a line (spread " + text(g.line_spread) + " m)";
+  } else if (config_.min_height_spread > 0.0 && g.height_spread < config_.min_height_spread) {
+    result.reason = "inliers on one height, e.g. only the ground (" + text(g.height_spread) + " m)";
   } else {
     result.accepted = true;
   }

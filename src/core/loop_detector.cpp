@@ -104,15 +104,28 @@ std::vector<std::pair<int, int>> matchWith(int rows_a, int rows_b, const Distanc
       backward[static_cast<std::size_t>(j)].offer(d, i);
     }
   }
+  const auto passes = [&](const Nearest& n) {
+    if (n.index < 0 || n.best > max_distance) return false;
+    return !(config.ratio < 1.0 && std::isfinite(n.second) && n.best >= config.ratio * n.second);
+  };
   std::vector<std::pair<int, int>> pairs;
   for (int i = 0; i < rows_a; ++i) {
     const Nearest& f = forward[static_cast<std::size_t>(i)];
-    if (f.index < 0 || f.best > max_distance) continue;
-    if (config.ratio < 1.0 && std::isfinite(f.second) && f.best >= config.ratio * f.second) {
-      continue;
-    }
+    if (!passes(f)) continue;
     if (config.mutual && backward[static_cast<std::size_t>(f.index)].index != i) continue;
     pairs.emplace_back(i, f.index);
+  }
+  if (config.symmetric) {
+    // The pairs of the other direction too, so that the set does not depend on which scan is
+    // the query (each direction's ratio test keeps pairs the other's rejects).
+    for (int j = 0; j < rows_b; ++j) {
+      const Nearest& b = backward[static_cast<std::size_t>(j)];
+      if (!passes(b)) continue;
+      if (config.mutual && forward[static_cast<std::size_t>(b.index)].index != j) continue;
+      pairs.emplace_back(b.index, j);
+    }
+    std::sort(pairs.begin(), pairs.end());
+    pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
   }
   return pairs;
 }
@@ -531,6 +544,8 @@ bool LoopDetector::verifyCandidate(const Features& features, const std::vector<c
   lc.inliers = v.inliers;
   lc.verified = true;
   lc.rmse = v.rmse;
+  lc.rotation_sd = v.rotation_sd;
+  lc.geometry = v.geometry;
   lc.transform = v.transform;
   lc.covariance = v.covariance;
   lc.inlier_pairs.reserve(v.inlier_indices.size());

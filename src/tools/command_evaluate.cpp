@@ -23,6 +23,7 @@
 
 #include "commands.h"
 #include "input_loader.h"
+#include "intensity_loop_closure/core/closure_evaluation.h"
 #include "intensity_loop_closure/core/detector_evaluation.h"
 #include "intensity_loop_closure/core/evaluation.h"
 #include "intensity_loop_closure/core/ground_truth.h"
@@ -51,6 +52,7 @@ struct EvaluateOptions {
   int voc_levels = 5;
   std::size_t voc_max_descriptors = 0;
   double gt_distance = 5.0;
+  RevisitCategoryConfig categories;
   int exclusion_window = -1;  ///< -1 = the configuration's
   std::size_t max_scans = 0;
   std::string database;
@@ -171,6 +173,50 @@ nlohmann::json summaryJson(const PrSummary& s, const PrCurve& c) {
 nlohmann::json timingJson(const std::vector<double>& ms) {
   const TimingSummary t = summariseTimings(ms);
   return {{"median_ms", t.median}, {"p95_ms", t.p95}, {"mean_ms", t.mean}, {"max_ms", t.max}};
+}
+
+nlohmann::json quantilesJson(const ErrorQuantiles& q) {
+  return {{"p50", q.p50}, {"p95", q.p95}, {"max", q.max}};
+}
+
+/// NaN is not JSON: null.
+nlohmann::json numberOrNull(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+}
+
+nlohmann::json closurePoseJson(const ClosurePoseSummary& s) {
+  return {{"accepted", s.accepted},
+          {"wrong_2m_10deg", s.wrong_2m_10deg},
+          {"wrong_05m_2deg", s.wrong_05m_2deg},
+          {"translation_m", quantilesJson(s.translation_m)},
+          {"rotation_deg", quantilesJson(s.rotation_deg)},
+          {"nees_mean", numberOrNull(s.nees_mean)},
+          {"nees_closures", s.nees_count}};
+}
+
+/// The pose error of every accepted closure of @p outcomes whose query and match have a
+/// ground-truth pose (T_truth = P_match^-1 P_query), and the query of each.
+struct JudgedClosures {
+  std::vector<ClosurePoseError> errors;
+  std::vector<std::size_t> queries;
+  std::size_t without_ground_truth = 0;
+};
+
+JudgedClosures judgeClosures(const std::vector<QueryOutcome>& outcomes,
+                             const std::vector<std::optional<Eigen::Isometry3d>>& poses) {
+  JudgedClosures j;
+  for (const QueryOutcome& o : outcomes) {
+    for (const AcceptedClosure& c : o.closures) {
+      if (!poses.at(o.query) || !poses.at(c.match)) {
+        ++j.without_ground_truth;
+        continue;
+      }
+      const Eigen::Isometry3d truth = poses[c.match]->inverse() * *poses[o.query];
+      j.errors.push_back(closurePoseError(c.transform, truth, c.covariance));
+      j.queries.push_back(o.query);
+    }
+  }
+  return j;
 }
 
 std::string fixed(double v, int digits) {
@@ -399,6 +445,19 @@ void runEvaluate(const EvaluateOptions& o) {
                        {"without_pose", association.missing},
                        {"max_offset_s", association.max_offset}};
   j["gt_distance_m"] = o.gt_distance;
+  j["revisit_categories"] = {
+      {"lateral_offset_m", o.categories.lateral_offset},
+      {"heading_change_deg", o.categories.heading_deg},
+      {"rule",
+       "by the nearest earlier scan outside the exclusion window within gt_distance_m: other lane "
+       "when the query lies more than lateral_offset_m to its side, opposite direction when the "
+       "headings differ by more than heading_change_deg"}};
+  j["closure_pose_error_thresholds"] = {
+      {"wrong", {{"translation_m", kWrongTranslationM}, {"rotation_deg", kWrongRotationDeg}}},
+      {"imprecise",
+       {{"translation_m", kImpreciseTranslationM}, {"rotation_deg", kImpreciseRotationDeg}}},
+      {"truth", "P_match^-1 P_query of the ground-truth poses"},
+      {"nees", "e^T cov^-1 e, e = (t_est - t_true, Log(R_est R_true^T)), over closures not wrong"}};
   j["gt_distances_m"] = std::vector<double>(distances.begin(), distances.end());
   j["sensor"] = preset.name;
   j["vocabularies"] = vocabularies;
@@ -430,6 +489,51 @@ void runEvaluate(const EvaluateOptions& o) {
           summaryJson(results[r].summaries[d], results[r].curves[d]);
     }
     c["at_distance_m"] = at;
+    // Per revisit category: the queries with a loop of each, and those found at the
+    // configuration's own max-F1 threshold.
+    {
+      LoopTruthConfig truth;
+      truth.distance = o.gt_distance;
+      truth.exclusion_window = e.detector.exclusion_window;
+      const std::vector<RevisitInfo> revisits =
+          classifyRevisits(association.poses, truth, o.categories);
+      const double threshold = results[r].summaries[o.gt_distance].threshold_at_max_f1;
+      const bool any_found = results[r].summaries[o.gt_distance].max_f1 > 0.0;
+      nlohmann::json cats = nlohmann::json::object();
+      for (const RevisitCategory cat : kRevisitCategories) {
+        std::size_t with_loop = 0, found = 0;
+        for (const QueryRecord& rec : results[r].records) {
+          if (revisits[rec.query].category != cat) continue;
+          ++with_loop;
+          if (any_found && rec.has_candidate && rec.score >= threshold &&
+              isTrueLoop(positions, rec.query, rec.match, truth))
+            ++found;
+        }
+        cats[toString(cat)] = {
+            {"queries_with_loop", with_loop},
+            {"found_at_max_f1", found},
+            {"recall_at_max_f1",
+             with_loop > 0 ? static_cast<double>(found) / static_cast<double>(with_loop) : 0.0}};
+      }
+      // The pose of every closure the detector accepted (its own operating point).
+      if (row.protocol == Protocol::kVerified) {
+        const JudgedClosures judged = judgeClosures(out, association.poses);
+        nlohmann::json pose = closurePoseJson(summariseClosurePoses(judged.errors));
+        pose["without_ground_truth"] = judged.without_ground_truth;
+        c["closure_pose_error"] = pose;
+        std::vector<RevisitCategory> all(kRevisitCategories.begin(), kRevisitCategories.end());
+        all.push_back(RevisitCategory::kNone);
+        for (const RevisitCategory cat : all) {
+          std::vector<ClosurePoseError> mine;
+          for (std::size_t i = 0; i < judged.errors.size(); ++i) {
+            if (revisits[judged.queries[i]].category == cat) mine.push_back(judged.errors[i]);
+          }
+          const std::string key = cat == RevisitCategory::kNone ? "no_revisit" : toString(cat);
+          cats[key]["closure_pose_error"] = closurePoseJson(summariseClosurePoses(mine));
+        }
+      }
+      c["categories"] = cats;
+    }
     const std::vector<double> total_ms = totalMilliseconds(out, row.protocol);
     const TimingSummary t = summariseTimings(total_ms);
     c["median_ms_per_scan"] = t.median;
@@ -463,8 +567,9 @@ void runEvaluate(const EvaluateOptions& o) {
   // queries.csv: one line per configuration, protocol and query.
   {
     std::ofstream q(o.out + "/queries.csv");
-    q << "config,verification,query,stamp,x,y,z,has_loop,nearest_m,has_candidate,match,score,"
-         "correct,retrieval_score,inliers,candidates,keypoints,total_ms\n";
+    q << "config,verification,query,stamp,x,y,z,has_loop,nearest_m,category,lateral_offset_m,"
+         "heading_change_deg,has_candidate,match,score,correct,retrieval_score,inliers,candidates,"
+         "keypoints,total_ms,closures,translation_error_m,rotation_error_deg,nees\n";
     q << std::setprecision(10);
     LoopTruthConfig truth;
     truth.distance = o.gt_distance;
@@ -472,6 +577,8 @@ void runEvaluate(const EvaluateOptions& o) {
       const EvaluationEntry& e = evaluation.entry(rows[r].entry);
       truth.exclusion_window = e.detector.exclusion_window;
       const LoopTruth lt = computeLoopTruth(positions, truth);
+      const std::vector<RevisitInfo> revisits =
+          classifyRevisits(association.poses, truth, o.categories);
       const std::vector<QueryOutcome>& out = evaluation.outcomes(rows[r].entry);
       const std::vector<double> total_ms = totalMilliseconds(out, rows[r].protocol);
       for (std::size_t i = 0; i < out.size(); ++i) {
@@ -487,6 +594,11 @@ void runEvaluate(const EvaluateOptions& o) {
         }
         q << (lt.has_loop[i] ? 1 : 0) << ',';
         if (std::isfinite(lt.nearest_distance[i])) q << lt.nearest_distance[i];
+        q << ',' << toString(revisits[i].category) << ',';
+        if (revisits[i].nearest)
+          q << revisits[i].lateral_offset << ',' << revisits[i].heading_change_deg;
+        else
+          q << ',';
         q << ',' << (rec.has_candidate ? 1 : 0) << ',';
         if (rec.has_candidate) {
           q << rec.match << ',' << rec.score << ','
@@ -495,7 +607,61 @@ void runEvaluate(const EvaluateOptions& o) {
           q << ",,";
         }
         q << ',' << out[i].retrieval_score << ',' << out[i].inliers << ',' << out[i].candidates
-          << ',' << out[i].keypoints << ',' << total_ms[i] << '\n';
+          << ',' << out[i].keypoints << ',' << total_ms[i];
+        // The best accepted closure's pose error (verified rows; the record's candidate).
+        const bool judged = rows[r].protocol == Protocol::kVerified && !out[i].closures.empty() &&
+                            association.poses[i] && association.poses[out[i].closures[0].match];
+        q << ',' << (rows[r].protocol == Protocol::kVerified ? out[i].closures.size() : 0) << ',';
+        if (judged) {
+          const AcceptedClosure& best = out[i].closures[0];
+          const Eigen::Isometry3d gt =
+              association.poses[best.match]->inverse() * *association.poses[i];
+          const ClosurePoseError pe = closurePoseError(best.transform, gt, best.covariance);
+          q << pe.translation_m << ',' << pe.rotation_deg << ',' << pe.nees;
+        } else {
+          q << ",,";
+        }
+        q << '\n';
+      }
+    }
+  }
+  // closures.csv: every accepted closure of the verified rows, with its pose error and the
+  // verifier's figures (what a backend would have received).
+  {
+    std::ofstream f(o.out + "/closures.csv");
+    f << "config,query,match,category,correct_place,inliers,score,translation_error_m,"
+         "rotation_error_deg,nees,rotation_sd_deg,near_fraction,azimuth_span_deg,line_spread_m,"
+         "height_spread_m,x,y,z,roll,pitch,yaw\n";
+    f << std::setprecision(8);
+    for (std::size_t r = 0; r < rows.size(); ++r) {
+      if (rows[r].protocol != Protocol::kVerified) continue;
+      const EvaluationEntry& e = evaluation.entry(rows[r].entry);
+      LoopTruthConfig truth;
+      truth.distance = o.gt_distance;
+      truth.exclusion_window = e.detector.exclusion_window;
+      const std::vector<RevisitInfo> revisits =
+          classifyRevisits(association.poses, truth, o.categories);
+      for (const QueryOutcome& q : evaluation.outcomes(rows[r].entry)) {
+        for (const AcceptedClosure& c : q.closures) {
+          f << e.name << ',' << q.query << ',' << c.match << ','
+            << toString(revisits[q.query].category) << ','
+            << (isTrueLoop(positions, q.query, c.match, truth) ? 1 : 0) << ',' << c.inliers << ','
+            << c.score << ',';
+          if (association.poses[q.query] && association.poses[c.match]) {
+            const Eigen::Isometry3d gt =
+                association.poses[c.match]->inverse() * *association.poses[q.query];
+            const ClosurePoseError pe = closurePoseError(c.transform, gt, c.covariance);
+            f << pe.translation_m << ',' << pe.rotation_deg << ',' << pe.nees;
+          } else {
+            f << ",,";
+          }
+          const Eigen::Vector3d t = c.transform.translation();
+          const Eigen::Vector3d rpy = c.transform.linear().eulerAngles(2, 1, 0).reverse();
+          f << ',' << c.rotation_sd << ',' << c.geometry.near_fraction << ','
+            << c.geometry.azimuth_span_deg << ',' << c.geometry.line_spread << ','
+            << c.geometry.height_spread << ',' << t.x() << ',' << t.y() << ',' << t.z() << ','
+            << rpy.x() << ',' << rpy.y() << ',' << rpy.z() << '\n';
+        }
       }
     }
   }
@@ -532,6 +698,31 @@ void runEvaluate(const EvaluateOptions& o) {
                 c["recall_at_max_f1"].get<double>(), c["recall_at_100_precision"].get<double>(),
                 c["auc"].get<double>(), c["queries_with_loop"].get<std::size_t>(),
                 c["median_ms_per_scan"].get<double>());
+  }
+  // Per revisit category (found at max F1 / queries with a loop) and the accepted closures'
+  // pose errors (verified rows).
+  std::printf("\n%-16s %-5s %9s %9s %9s %9s %8s %6s %6s %7s %7s %6s\n", "config", "verif",
+              "same/same", "other/same", "same/opp", "other/opp", "accepted", ">2m10", ">.5m2",
+              "t50 m", "t95 m", "NEES");
+  for (const auto& c : configs) {
+    std::printf("%-16s %-5s", c["name"].get<std::string>().c_str(),
+                c["verification"].get<bool>() ? "on" : "off");
+    for (const RevisitCategory cat : kRevisitCategories) {
+      const auto& k = c["categories"][toString(cat)];
+      const std::string cell = std::to_string(k["found_at_max_f1"].get<std::size_t>()) + "/" +
+                               std::to_string(k["queries_with_loop"].get<std::size_t>());
+      std::printf(" %9s", cell.c_str());
+    }
+    if (c.contains("closure_pose_error")) {
+      const auto& pe = c["closure_pose_error"];
+      std::printf(
+          " %8zu %6zu %6zu %7.3f %7.3f %6s\n", pe["accepted"].get<std::size_t>(),
+          pe["wrong_2m_10deg"].get<std::size_t>(), pe["wrong_05m_2deg"].get<std::size_t>(),
+          pe["translation_m"]["p50"].get<double>(), pe["translation_m"]["p95"].get<double>(),
+          pe["nees_mean"].is_null() ? "-" : fixed(pe["nees_mean"].get<double>(), 1).c_str());
+    } else {
+      std::printf("\n");
+    }
   }
   std::printf("%zu scans evaluated (%zu without a ground-truth pose), gt distance %.1f m; %s\n",
               evaluation.scans(), association.missing, o.gt_distance,
@@ -593,6 +784,15 @@ void addEvaluateCommand(CLI::App& app) {
                   "Metres within which two scans are a true loop (3, 5 and 10 are always reported)")
       ->default_val(5.0)
       ->check(CLI::PositiveNumber);
+  cmd->add_option("--lateral-offset", o->categories.lateral_offset,
+                  "Metres to the side of the earlier scan beyond which a revisit is from the "
+                  "other lane")
+      ->default_val(2.0)
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--heading-change", o->categories.heading_deg,
+                  "Degrees of heading change beyond which a revisit is in the opposite direction")
+      ->default_val(90.0)
+      ->check(CLI::Range(0.0, 180.0));
   cmd->add_option("--exclusion-window", o->exclusion_window,
                   "Scans of the recent past that are no loop (default: the configuration's, 120)")
       ->check(CLI::NonNegativeNumber);

@@ -152,8 +152,13 @@ TEST(GeometricVerifier, RejectsAFitThatDoesNotDetermineTheRotation) {
   std::printf("rotation sd: bunched inliers %.2f deg (error %.2f deg), spread %.3f deg\n",
               rotationStdDevDeg(loose.covariance), angleDeg(loose.transform, truth),
               rotationStdDevDeg(firm.covariance));
-  // Without the limit the bunched fit is accepted.
+  // Without the limit the bunched inliers are still caught: they hardly leave a line (second
+  // principal spread 0.8 m / sqrt(12) = 0.23 m); without both checks the fit is accepted.
   c.max_rotation_sd = 0.0;
+  const VerificationResult line = GeometricVerifier(c).verify(bq, bm);
+  EXPECT_FALSE(line.accepted);
+  EXPECT_NE(line.reason.find("on a line"), std::string::npos) << line.reason;
+  c.min_line_spread = 0.0;
   EXPECT_TRUE(GeometricVerifier(c).verify(bq, bm).accepted);
   c.max_rotation_sd = -1.0;
   EXPECT_THROW(GeometricVerifier{c}, std::invalid_argument);
@@ -181,6 +186,139 @@ TEST(GeometricVerifier, IsDeterministicForASeed) {
   const VerificationResult a = verifier.verify(q, m), b = verifier.verify(q, m);
   EXPECT_EQ(a.inlier_indices, b.inlier_indices);
   EXPECT_TRUE(a.transform.isApprox(b.transform));
+}
+
+/// Swapping the sides (verify(m, q)) must give the same decision and the inverse transform: the
+/// pairs are visited in a side-independent order and every test is symmetric.
+TEST(GeometricVerifier, SwappingTheSidesGivesTheSameDecisionAndTheInverse) {
+  const GeometricVerifier verifier{VerifierConfig{}};
+  int accepted = 0, rejected = 0;
+  for (uint32_t seed = 1; seed <= 12; ++seed) {
+    std::vector<Eigen::Vector3d> q, m;
+    // Outlier fractions from 0.5 to 0.94: some accepted, some not.
+    const double outliers = 0.5 + 0.04 * static_cast<double>(seed - 1);
+    makeCorrespondences(pose(2.5, -1.0, 0.1, 2.6), 90, outliers, 0.08, q, m, seed);
+    const VerificationResult ab = verifier.verify(q, m);
+    const VerificationResult ba = verifier.verify(m, q);
+    EXPECT_EQ(ab.accepted, ba.accepted)
+        << "seed " << seed << ": " << ab.reason << " / " << ba.reason;
+    EXPECT_EQ(ab.inlier_indices, ba.inlier_indices) << "seed " << seed;
+    EXPECT_NEAR(ab.rotation_sd, ba.rotation_sd, 1e-9 * (1.0 + ab.rotation_sd));
+    if (ab.inliers >= 3) {
+      const Eigen::Isometry3d round_trip = ab.transform * ba.transform;
+      EXPECT_LT(round_trip.translation().norm(), 1e-9) << "seed " << seed;
+      EXPECT_LT(Eigen::AngleAxisd(round_trip.linear()).angle(), 1e-9) << "seed " << seed;
+    }
+    (ab.accepted ? accepted : rejected) += 1;
+  }
+  EXPECT_GT(accepted, 0);  // both outcomes were exercised
+  EXPECT_GT(rejected, 0);
+}
+
+/// The rotation's determinacy does not depend on the frame: the figure is an eigenvalue, so a
+/// fit and its inverse report the same, and it never understates the largest of roll, pitch and
+/// yaw of the covariance.
+TEST(GeometricVerifier, RotationStdDevIsTheLeastDeterminedAxis) {
+  Eigen::Matrix<double, 6, 6> cov = Eigen::Matrix<double, 6, 6>::Identity() * 1e-4;
+  const double a = 0.5 * M_PI / 180.0, b = 0.1 * M_PI / 180.0;
+  // Variance a^2 about (x + y) / sqrt(2), b^2 about the other two axes: diagonal entries are
+  // (a^2 + b^2) / 2, below a^2.
+  const Eigen::Vector3d u = Eigen::Vector3d(1, 1, 0).normalized();
+  const Eigen::Matrix3d rot =
+      b * b * Eigen::Matrix3d::Identity() + (a * a - b * b) * u * u.transpose();
+  cov.bottomRightCorner<3, 3>() = rot;
+  EXPECT_NEAR(rotationStdDevDeg(cov), 0.5, 1e-9);
+}
+
+/// Degenerate inlier sets are rejected, each by its own check, after RANSAC found the inliers
+/// (each case first asserts that it has them).
+TEST(GeometricVerifier, RejectsDegenerateInlierSets) {
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::normal_distribution<double> noise(0.0, 0.03);
+  const Eigen::Isometry3d truth = pose(3.0, 0.5, 0.0, M_PI);
+  const auto spread = [&](double az0, double az1, double r0, double r1, double z0,
+                          double z1) -> Eigen::Vector3d {
+    const double a = az0 + (az1 - az0) * u(rng), r = r0 + (r1 - r0) * u(rng);
+    return Eigen::Vector3d(r * std::cos(a), r * std::sin(a), z0 + (z1 - z0) * u(rng));
+  };
+  const auto build = [&](const auto& point, const Eigen::Isometry3d& t) {
+    std::vector<Eigen::Vector3d> q, m;
+    for (int i = 0; i < 40; ++i) {
+      const Eigen::Vector3d p = point();
+      q.push_back(p);
+      m.push_back(t * p + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+    }
+    return std::make_pair(q, m);
+  };
+  VerifierConfig c;
+  c.min_sample_spread = 0.2;
+  // 1. Points that move with the sensor (0.5-1.8 m away, the same in both scans): the identity.
+  {
+    const auto [q, m] = build([&] { return spread(-M_PI, M_PI, 0.5, 1.8, -1.0, 1.0); },
+                              Eigen::Isometry3d::Identity());
+    const VerificationResult r = GeometricVerifier(c).verify(q, m);
+    EXPECT_GE(r.inliers, 35);
+    EXPECT_FALSE(r.accepted);
+    EXPECT_NE(r.reason.find("near the sensor"), std::string::npos) << r.reason;
+    EXPECT_DOUBLE_EQ(r.geometry.near_fraction, 1.0);
+  }
+  // 2. One straight kerb 5 m to the side (the rotation about it is undetermined; with the
+  //    rotation check off, the line check says why).
+  {
+    const auto [q, m] = build(
+        [&]() -> Eigen::Vector3d {
+          return Eigen::Vector3d(-20.0 + 40.0 * u(rng), 5.0, -1.5) +
+                 0.02 * Eigen::Vector3d(u(rng), u(rng), u(rng));
+        },
+        truth);
+    VerifierConfig k = c;
+    k.max_rotation_sd = 0.0;
+    const VerificationResult r = GeometricVerifier(k).verify(q, m);
+    EXPECT_GE(r.inliers, 35);
+    EXPECT_FALSE(r.accepted);
+    EXPECT_NE(r.reason.find("on a line"), std::string::npos) << r.reason;
+    EXPECT_LT(r.geometry.line_spread, 0.3);
+  }
+  // 3. Road markings only (z = -1.7 m everywhere, 4-25 m around): rejected when a height spread
+  //    is required; the same markings with poles (z up to 4 m) are accepted.
+  {
+    VerifierConfig k = c;
+    k.min_height_spread = 0.5;
+    const auto [q, m] = build([&] { return spread(-M_PI, M_PI, 4.0, 25.0, -1.7, -1.7); }, truth);
+    const VerificationResult r = GeometricVerifier(k).verify(q, m);
+    EXPECT_GE(r.inliers, 35);
+    EXPECT_FALSE(r.accepted);
+    EXPECT_NE(r.reason.find("one height"), std::string::npos) << r.reason;
+    const auto [q2, m2] = build([&] { return spread(-M_PI, M_PI, 4.0, 25.0, -1.7, 4.0); }, truth);
+    EXPECT_TRUE(GeometricVerifier(k).verify(q2, m2).accepted);
+  }
+  // 4. Every inlier in one 20 degree sector: rejected when 60 degrees are required.
+  {
+    VerifierConfig k = c;
+    k.min_azimuth_span = 60.0;
+    const auto [q, m] =
+        build([&] { return spread(0.3, 0.3 + 20.0 * M_PI / 180.0, 5.0, 30.0, -1.5, 5.0); }, truth);
+    k.max_rotation_sd = 0.0;
+    const VerificationResult r = GeometricVerifier(k).verify(q, m);
+    EXPECT_GE(r.inliers, 35);
+    EXPECT_FALSE(r.accepted);
+    EXPECT_NE(r.reason.find("azimuth sector"), std::string::npos) << r.reason;
+  }
+}
+
+TEST(InlierGeometry, FiguresByHand) {
+  // Four points: azimuths 0, 90, 180 and -90 degrees (largest gap 90: span 270), ranges 1, 3, 3,
+  // 3 (one within 2 m: 25 %), heights 0, 0, 1, 2.
+  const std::vector<Eigen::Vector3d> p = {{1, 0, 0}, {0, 3, 0}, {-3, 0, 1}, {0, -3, 2}};
+  const InlierGeometry g = inlierGeometry(p, {0, 1, 2, 3}, 2.0);
+  EXPECT_DOUBLE_EQ(g.near_fraction, 0.25);
+  EXPECT_NEAR(g.azimuth_span_deg, 270.0, 1e-9);
+  // z sorted 0 0 1 2: 10th percentile at 0.3 -> 0, 90th at 2.7 -> 1 + 0.7 = 1.7.
+  EXPECT_NEAR(g.height_spread, 1.7, 1e-12);
+  // Collinear points: no second principal direction.
+  const std::vector<Eigen::Vector3d> line = {{0, 0, 0}, {1, 1, 1}, {2, 2, 2}, {5, 5, 5}};
+  EXPECT_NEAR(inlierGeometry(line, {0, 1, 2, 3}, 2.0).line_spread, 0.0, 1e-7);
 }
 
 TEST(VerifierConfig, ValidateNamesTheParameter) {

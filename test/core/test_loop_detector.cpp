@@ -18,9 +18,11 @@
 #include <vector>
 
 #include "intensity_loop_closure/core/binary_io.h"
+#include "intensity_loop_closure/core/ground_truth.h"
 #include "intensity_loop_closure/core/loop_detector.h"
 #include "intensity_loop_closure/core/panorama_builder.h"
 #include "intensity_loop_closure/core/vocabulary_training.h"
+#include "intensity_loop_closure/io/kitti_reader.h"
 #include "test_data.h"
 
 namespace ilc {
@@ -212,6 +214,74 @@ TEST_F(LoopDetectorTest, RejectsAnUnrelatedRealScan) {
   for (const LoopCandidate& c : r.candidates) {
     EXPECT_FALSE(c.accepted);
     EXPECT_FALSE(c.reason.empty());
+  }
+}
+
+/// KITTI 00's LiDAR pose of @p frame in the first LiDAR frame (poses/00.txt with calib.txt's
+/// Tr, as kittiCameraToLidarPoses()).
+Eigen::Isometry3d kittiLidarPose(const std::string& data, std::size_t frame) {
+  const std::string dir = data + "/kitti00";
+  const std::vector<StampedPose> gt =
+      readGroundTruth(dir + "/poses/00.txt", PoseFormat::kKitti, dir + "/sequences/00/times.txt");
+  const Eigen::Isometry3d tr = readKittiCalibTr(dir + "/sequences/00/calib.txt");
+  return kittiCameraToLidarPoses({gt.at(frame).pose}, tr).front();
+}
+
+PointBuffer kittiRevisitScan(const std::string& data, int frame) {
+  char name[64];
+  std::snprintf(name, sizeof(name), "/kitti00_revisit/%06d.bin", frame);
+  return readKittiBin(data + name);
+}
+
+/// The real revisit of KITTI 00 (frames 52 and 4501, 461 s apart, 2.96 m) in both directions:
+/// verified against the given keyframe (compare(): HBST at tau 25 bits retrieves neither
+/// direction on these HDL-64E scans, whose intensity the paper finds unstable: max F1 0.097 on
+/// KITTI), accepted, and its pose within the goal of 0.3 m / 1 degree of the ground truth; the
+/// two directions make the same decision with inverse transforms. The real non-loop (88 / 850,
+/// 309 m apart) offers verification more pairs than min_inliers and is rejected.
+/// Measured: 47 inliers of 111 pairs both ways, 0.25 m / 0.35 deg; the non-loop 4 of 73.
+TEST_F(LoopDetectorTest, RealKittiRevisitInBothDirectionsAndARealNonLoop) {
+  const std::string data = test::sharedDataDir();
+  const Eigen::Isometry3d p52 = kittiLidarPose(data, 52), p4501 = kittiLidarPose(data, 4501);
+  LoopDetectorConfig config = kittiConfig();
+  config.exclusion_window = 0;
+  std::vector<Eigen::Isometry3d> found;
+  for (const bool forward : {true, false}) {
+    LoopDetector detector(config);
+    const int first = forward ? 52 : 4501, second = forward ? 4501 : 52;
+    detector.process(kittiRevisitScan(data, first).view(), 0.0);
+    const DetectionResult q = detector.process(kittiRevisitScan(data, second).view(), 1.0);
+    std::printf("query %d: %zu candidates retrieved\n", second, q.candidates.size());
+    const DetectionResult r = detector.compare(kittiRevisitScan(data, second).view(), 1.0, 0);
+    ASSERT_FALSE(r.candidates.empty()) << "query " << second;
+    ASSERT_FALSE(r.loop_closures.empty()) << "query " << second << ": " << r.candidates[0].reason;
+    const LoopClosure& lc = r.loop_closures[0];
+    const Eigen::Isometry3d truth = forward ? p52.inverse() * p4501 : p4501.inverse() * p52;
+    const double t = translationError(lc.transform, truth),
+                 a = rotationErrorDeg(lc.transform, truth);
+    std::printf("query %d against %d: %d inliers of %d pairs, error %.3f m / %.3f deg\n", second,
+                first, lc.inliers, lc.matches, t, a);
+    EXPECT_LT(t, 0.3);
+    EXPECT_LT(a, 1.0);
+    found.push_back(lc.transform);
+  }
+  const Eigen::Isometry3d round_trip = found[0] * found[1];
+  EXPECT_LT(round_trip.translation().norm(), 0.05);
+  EXPECT_LT(Eigen::AngleAxisd(round_trip.linear()).angle() * 180.0 / M_PI, 0.2);
+
+  LoopDetector detector(config);
+  detector.process(kittiRevisitScan(data, 88).view(), 0.0);
+  const DetectionResult r0 = detector.process(kittiRevisitScan(data, 850).view(), 1.0);
+  std::printf("query 850: %zu candidates retrieved\n", r0.candidates.size());
+  const DetectionResult r = detector.compare(kittiRevisitScan(data, 850).view(), 1.0, 0);
+  ASSERT_EQ(r.candidates.size(), 1U);
+  // Enough pairs reached RANSAC that only their geometry can reject them.
+  ASSERT_GT(r.candidates[0].matches, config.verifier.min_inliers);
+  EXPECT_TRUE(r.loop_closures.empty());
+  for (const LoopCandidate& c : r.candidates) {
+    std::printf("non-loop 850 against 88: %d inliers of %d pairs (%s)\n", c.inliers, c.matches,
+                c.reason.c_str());
+    EXPECT_FALSE(c.accepted);
   }
 }
 

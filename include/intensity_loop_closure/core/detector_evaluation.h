@@ -11,6 +11,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
 #include "intensity_loop_closure/core/evaluation.h"
@@ -58,6 +59,19 @@ enum class Protocol {
 };
 std::string toString(Protocol protocol);
 
+/// @brief One closure verification accepted, as the detector hands it to a backend.
+struct AcceptedClosure {
+  std::size_t match = 0;  ///< scan index of the matched keyframe
+  double score = 0.0;     ///< retrieval score, 0..1
+  int inliers = 0;
+  /// Pose of the query sensor frame in the match sensor frame (LoopClosure::transform).
+  Eigen::Isometry3d transform = Eigen::Isometry3d::Identity();
+  /// Over (x, y, z, roll, pitch, yaw), metres and radians (LoopClosure::covariance).
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Identity();
+  double rotation_sd = 0.0;  ///< degrees (LoopClosure::rotation_sd)
+  InlierGeometry geometry;   ///< LoopClosure::geometry
+};
+
 /// @brief What one query produced in one configuration.
 struct QueryOutcome {
   std::size_t query = 0;  ///< index of the scan in the evaluated sequence
@@ -71,7 +85,10 @@ struct QueryOutcome {
   std::size_t accepted_match = 0;
   double accepted_score = 0.0;  ///< retrieval score of the best accepted candidate
   int inliers = 0;              ///< of the best accepted candidate (0 without verification)
-  StageTimings timings;         ///< projection_ms is the shared projection's
+  /// Every closure the detector accepted (verification on), most inliers first: what it
+  /// publishes, and what the pose-error evaluation judges.
+  std::vector<AcceptedClosure> closures;
+  StageTimings timings;  ///< projection_ms is the shared projection's
 };
 
 /// @brief The records computePrCurve() judges. kRetrieval: the best retrieved candidate and its

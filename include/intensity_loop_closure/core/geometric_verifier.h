@@ -21,13 +21,26 @@ struct VerifierConfig {
   double inlier_distance = 0.5;    ///< metres between a moved query point and its match
   int min_inliers = 15;            ///< accept only with at least this many inliers
   double min_inlier_ratio = 0.25;  ///< ... and at least this fraction of the correspondences
-  /// ... and only when the fit determines the rotation: the largest standard deviation of roll,
-  /// pitch and yaw in the covariance at most this, degrees (0 = no limit). Inliers bunched on
-  /// one facade or a few objects fit a wrong transform loosely. Measured on the simulated town
-  /// drive (`ilc evaluate`, FAST-ORB-HBST, every accepted candidate): 198 correct / 105 wrong
-  /// closures without the limit, 187 / 15 with 0.5; the fits of real KITTI views 1-3 m away
-  /// have up to 0.24 (test_loop_detector prints them).
+  /// ... and only when the fit determines the rotation: the rotation's standard deviation about
+  /// its least determined axis at most this, degrees (0 = no limit). Inliers bunched on one
+  /// facade or a few objects fit a wrong transform loosely. Measured on the simulated town drive
+  /// (`ilc evaluate`, FAST-ORB-HBST, every accepted candidate): 198 correct / 105 wrong closures
+  /// without the limit, 187 / 15 with 0.5 (then on the largest of roll, pitch and yaw); the
+  /// fits of real KITTI views 1-3 m away have up to 0.24 (test_loop_detector prints them).
   double max_rotation_sd = 0.5;
+  /// Degenerate inlier sets (each 0 = off; every measure is taken in both scans' frames and the
+  /// worse one decides, so that (A, B) and (B, A) get the same decision):
+  /// at most this fraction of the inliers within near_range of either sensor: points that move
+  /// with the sensor (the vehicle, the person carrying it) or a passing object fit the identity.
+  double max_near_fraction = 0.5;
+  double near_range = 2.0;  ///< metres
+  /// the inliers span at least this many degrees of azimuth (360 minus the largest gap).
+  double min_azimuth_span = 0.0;
+  /// the inliers' second principal standard deviation at least this, metres (not on one line).
+  double min_line_spread = 0.3;
+  /// the inliers' heights (10th to 90th percentile of z) span at least this, metres (not only
+  /// road markings on the ground plane, which repeat along a road).
+  double min_height_spread = 0.0;
   double min_sample_spread = 0.5;  ///< metres: a minimal sample's points must span a triangle
                                    ///< with every side at least this long (no degenerate sets)
   int refine_iterations = 3;       ///< re-fit on the inliers and re-collect them at most this
@@ -38,6 +51,19 @@ struct VerifierConfig {
   std::vector<std::string> validate() const;
 };
 
+/// @brief Shape of an inlier set, each figure the worse of the two scans' frames.
+struct InlierGeometry {
+  double near_fraction = 0.0;     ///< of the inliers within VerifierConfig::near_range
+  double azimuth_span_deg = 0.0;  ///< 360 minus the largest azimuth gap between inliers
+  double line_spread = 0.0;       ///< metres, second principal standard deviation
+  double height_spread = 0.0;     ///< metres, 90th minus 10th percentile of z
+};
+
+/// @brief The shape of the points @p indices of @p points in their sensor frame (the worse
+/// over both sets is what the verifier judges); @p near_range in metres.
+InlierGeometry inlierGeometry(const std::vector<Eigen::Vector3d>& points,
+                              const std::vector<int>& indices, double near_range);
+
 /// @brief Outcome of verifying one candidate.
 struct VerificationResult {
   bool accepted = false;
@@ -45,6 +71,10 @@ struct VerificationResult {
   int inliers = 0;
   double inlier_ratio = 0.0;
   double rmse = 0.0;  ///< metres, over the inliers
+  /// Degrees, the rotation's standard deviation about its least determined axis, from both
+  /// point sets (what VerifierConfig::max_rotation_sd limits; the same for (A, B) and (B, A)).
+  double rotation_sd = 0.0;
+  InlierGeometry geometry;  ///< of the inliers (the worse of the two frames)
   /// Pose of the query sensor frame in the match sensor frame: p_match = transform * p_query.
   Eigen::Isometry3d transform = Eigen::Isometry3d::Identity();
   /// Covariance of the transform over (x, y, z, roll, pitch, yaw), metres and radians, from the
@@ -67,9 +97,19 @@ Eigen::Matrix<double, 6, 6> fitCovariance(const Eigen::Isometry3d& transform,
                                           const std::vector<Eigen::Vector3d>& dst,
                                           const std::vector<int>& indices);
 
-/// @brief The largest standard deviation of roll, pitch and yaw in a covariance over (x, y, z,
-/// roll, pitch, yaw), degrees (what VerifierConfig::max_rotation_sd limits).
+/// @brief The rotation's standard deviation about its least determined axis in a covariance
+/// over (x, y, z, roll, pitch, yaw): the square root of the largest eigenvalue of the rotation
+/// block, degrees (independent of the frame the rotation is expressed in).
 double rotationStdDevDeg(const Eigen::Matrix<double, 6, 6>& covariance);
+
+/// @brief The same from both point sets of a fit (query points moved by @p transform and match
+/// points, centred, averaged), so that the figure of (A, B) and of (B, A) with the inverse
+/// transform are equal: sqrt(sigma^2 / lambda_min(M)) with M = mean over both sets of
+/// sum_i (|c_i|^2 I - c_i c_i^T), degrees.
+double symmetricRotationStdDevDeg(const Eigen::Isometry3d& transform,
+                                  const std::vector<Eigen::Vector3d>& src,
+                                  const std::vector<Eigen::Vector3d>& dst,
+                                  const std::vector<int>& indices);
 
 /// @brief Verifies with a fixed configuration (validated at construction).
 class GeometricVerifier {
@@ -78,7 +118,9 @@ class GeometricVerifier {
   explicit GeometricVerifier(const VerifierConfig& config);
 
   /// @brief Estimates the transform taking @p query points onto @p match points (same length,
-  /// correspondence i = (query[i], match[i])) and decides whether to accept it.
+  /// correspondence i = (query[i], match[i])) and decides whether to accept it. Symmetric: the
+  /// pairs are visited in an order that does not depend on which side is the query, so
+  /// verify(m, q) makes the same decision with the inverse transform.
   VerificationResult verify(const std::vector<Eigen::Vector3d>& query,
                             const std::vector<Eigen::Vector3d>& match) const;
 

@@ -53,6 +53,9 @@ struct MatcherConfig {
   double max_l2 = 0.7;
   /// Keep only pairs that are each other's nearest neighbour.
   bool mutual = false;
+  /// Pairs from both directions (query to candidate and candidate to query, each with the ratio
+  /// test), so that verifying (A, B) and (B, A) starts from the same pairs.
+  bool symmetric = true;
 };
 
 /// @brief Everything that configures a detector.
@@ -125,6 +128,8 @@ struct LoopClosure {
   int inliers = 0;     ///< RANSAC inliers (0 without verification)
   bool verified = false;
   double rmse = 0.0;          ///< metres, over the inliers
+  double rotation_sd = 0.0;   ///< degrees (VerificationResult::rotation_sd)
+  InlierGeometry geometry;    ///< shape of the inlier set (VerificationResult::geometry)
   bool icp_refined = false;   ///< the transform is GICP's (else RANSAC's)
   double icp_fitness = -1.0;  ///< metres^2 when ICP ran, else -1
   /// Pose of the query sensor frame in the match sensor frame (p_match = transform * p_query);
