@@ -41,13 +41,23 @@ matcher:                  # query-candidate descriptor pairs for verification
   max_hamming: 64         # bits, binary descriptors
   max_l2: 0.7             # float descriptors
   mutual: false           # keep only mutual nearest neighbours
+  directions: both        # both: mutual, ratio test both ways | either | query (one direction);
+                          # both/either give the same pairs for (A, B) and (B, A)
 
 verifier:                 # RANSAC on 3D-3D pairs (the keypoints' 3D points)
   max_iterations: 500
   inlier_distance: 0.5    # metres
   min_inliers: 15
   min_inlier_ratio: 0.25
-  max_rotation_sd: 0.5    # degrees, largest sd of roll/pitch/yaw of the fit (0 = no limit)
+  max_rotation_sd: 0.5    # degrees, sd of the rotation about its least determined axis (0 = off)
+  # Degenerate inlier sets (0 = off); each measured in both scans, the worse decides:
+  max_near_fraction: 0.5  # at most this fraction of the inliers within near_range of a sensor
+  near_range: 2.0         # metres
+  min_line_spread: 0.3    # metres, second principal spread (not on one line)
+  min_height_spread: 0.1  # metres, z from 10th to 90th percentile (not only the ground)
+  min_azimuth_span: 0.0   # degrees of azimuth the inliers cover (off by default)
+  min_keypoint_overlap: 0.5  # fraction of all keypoints (not only the pairs) that the fit puts
+  overlap_distance: 1.0      # within this many metres of the other scan's keypoints, both ways
   min_sample_spread: 0.5  # metres, sides of a minimal sample's triangle
   refine_iterations: 3
   seed: 42

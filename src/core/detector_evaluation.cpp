@@ -270,6 +270,7 @@ void DetectorEvaluation::processPanorama(const Panorama& panorama, double stamp,
         a.covariance = c.covariance;
         a.rotation_sd = c.rotation_sd;
         a.geometry = c.geometry;
+        a.keypoint_overlap = c.keypoint_overlap;
         o.closures.push_back(a);
       }
     }

@@ -76,6 +76,9 @@ std::vector<std::string> VerifierConfig::validate() const {
   if (!(min_line_spread >= 0.0)) bad("min_line_spread", min_line_spread, "0 (off) or more metres");
   if (!(min_height_spread >= 0.0))
     bad("min_height_spread", min_height_spread, "0 (off) or more metres");
+  if (!(min_keypoint_overlap >= 0.0 && min_keypoint_overlap <= 1.0))
+    bad("min_keypoint_overlap", min_keypoint_overlap, "0 (off) to 1");
+  if (!(overlap_distance > 0.0)) bad("overlap_distance", overlap_distance, "more than 0 metres");
   if (refine_iterations < 0 || refine_iterations > 100)
     bad("refine_iterations", refine_iterations, "0 to 100");
   return problems;
@@ -148,6 +151,33 @@ double symmetricRotationStdDevDeg(const Eigen::Isometry3d& transform,
   const double lambda = eig.eigenvalues().minCoeff();
   if (!(lambda > 0.0)) return std::numeric_limits<double>::infinity();
   return std::sqrt(sigma2 / lambda) * 180.0 / M_PI;
+}
+
+double keypointOverlap(const Eigen::Isometry3d& transform,
+                       const std::vector<Eigen::Vector3d>& query,
+                       const std::vector<Eigen::Vector3d>& match, double distance) {
+  if (query.empty() || match.empty()) return 0.0;
+  const double sq = distance * distance;
+  std::vector<Eigen::Vector3d> moved;
+  moved.reserve(query.size());
+  for (const Eigen::Vector3d& p : query) moved.push_back(transform * p);
+  // Brute force: a few hundred keypoints a side, and only for accepted fits.
+  std::vector<char> match_hit(match.size(), 0);
+  std::size_t query_hits = 0;
+  for (const Eigen::Vector3d& p : moved) {
+    bool hit = false;
+    for (std::size_t j = 0; j < match.size(); ++j) {
+      if ((p - match[j]).squaredNorm() <= sq) {
+        hit = true;
+        match_hit[j] = 1;
+      }
+    }
+    if (hit) ++query_hits;
+  }
+  const auto match_hits =
+      static_cast<std::size_t>(std::count(match_hit.begin(), match_hit.end(), 1));
+  return std::min(static_cast<double>(query_hits) / static_cast<double>(query.size()),
+                  static_cast<double>(match_hits) / static_cast<double>(match.size()));
 }
 
 InlierGeometry inlierGeometry(const std::vector<Eigen::Vector3d>& points,

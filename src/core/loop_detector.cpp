@@ -22,6 +22,10 @@ namespace {
 constexpr EnumName<IndexType> kIndexNames[] = {{"hbst", IndexType::kHbst},
                                                {"bow", IndexType::kBow}};
 
+constexpr EnumName<MatchDirections> kDirectionNames[] = {{"query", MatchDirections::kQuery},
+                                                         {"either", MatchDirections::kEither},
+                                                         {"both", MatchDirections::kBoth}};
+
 constexpr char kSnapshotMagic[9] = "ILCSNAP1";
 constexpr uint32_t kSnapshotVersion = 1;
 /// Variance (m^2, rad^2) reported for an unverified loop closure: its transform is unknown.
@@ -109,13 +113,16 @@ std::vector<std::pair<int, int>> matchWith(int rows_a, int rows_b, const Distanc
     return !(config.ratio < 1.0 && std::isfinite(n.second) && n.best >= config.ratio * n.second);
   };
   std::vector<std::pair<int, int>> pairs;
+  const bool both = config.directions == MatchDirections::kBoth;
   for (int i = 0; i < rows_a; ++i) {
     const Nearest& f = forward[static_cast<std::size_t>(i)];
     if (!passes(f)) continue;
-    if (config.mutual && backward[static_cast<std::size_t>(f.index)].index != i) continue;
+    const Nearest& back = backward[static_cast<std::size_t>(f.index)];
+    if ((config.mutual || both) && back.index != i) continue;
+    if (both && !passes(back)) continue;
     pairs.emplace_back(i, f.index);
   }
-  if (config.symmetric) {
+  if (config.directions == MatchDirections::kEither) {
     // The pairs of the other direction too, so that the set does not depend on which scan is
     // the query (each direction's ratio test keeps pairs the other's rejects).
     for (int j = 0; j < rows_b; ++j) {
@@ -131,6 +138,11 @@ std::vector<std::pair<int, int>> matchWith(int rows_a, int rows_b, const Distanc
 }
 
 }  // namespace
+
+MatchDirections parseMatchDirections(const std::string& text) {
+  return parseEnum(text, "matcher.directions", kDirectionNames);
+}
+std::string toString(MatchDirections directions) { return enumName(directions, kDirectionNames); }
 
 IndexType parseIndexType(const std::string& text) { return parseEnum(text, "index", kIndexNames); }
 std::string toString(IndexType type) { return enumName(type, kIndexNames); }
@@ -536,7 +548,28 @@ bool LoopDetector::verifyCandidate(const Features& features, const std::vector<c
     used.push_back(p);
   }
   c.matches = static_cast<int>(used.size());
-  const VerificationResult v = verifier_->verify(q, m);
+  VerificationResult v = verifier_->verify(q, m);
+  if (v.accepted) {
+    // Every keypoint with a 3D point, paired or not: the two scenes must agree beyond the pairs.
+    std::vector<Eigen::Vector3d> all_q, all_m;
+    for (const Keypoint& k : features.keypoints) {
+      if (k.has_point) all_q.emplace_back(k.point.x, k.point.y, k.point.z);
+    }
+    for (const cv::Point3f& p : match.points) {
+      if (std::isfinite(p.x)) all_m.emplace_back(p.x, p.y, p.z);
+    }
+    lc.keypoint_overlap =
+        keypointOverlap(v.transform, all_q, all_m, config_.verifier.overlap_distance);
+    if (config_.verifier.min_keypoint_overlap > 0.0 &&
+        lc.keypoint_overlap < config_.verifier.min_keypoint_overlap) {
+      v.accepted = false;
+      std::ostringstream why;
+      why.precision(3);
+      why << "the scenes do not overlap beyond the pairs (" << 100.0 * lc.keypoint_overlap
+          << " % of the keypoints within " << config_.verifier.overlap_distance << " m)";
+      v.reason = why.str();
+    }
+  }
   c.inliers = v.inliers;
   c.accepted = v.accepted;
   c.reason = v.reason;

@@ -333,19 +333,20 @@ DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::str
     readKey(node, "", "min_score", d.min_score);
     readKey(node, "", "verification", d.verification);
     if (const YAML::Node n = node["matcher"]) {
-      rejectUnknownKeys(n, "matcher.", {"ratio", "max_hamming", "max_l2", "mutual", "symmetric"});
+      rejectUnknownKeys(n, "matcher.", {"ratio", "max_hamming", "max_l2", "mutual", "directions"});
       readKey(n, "matcher.", "ratio", d.matcher.ratio);
       readKey(n, "matcher.", "max_hamming", d.matcher.max_hamming);
       readKey(n, "matcher.", "max_l2", d.matcher.max_l2);
       readKey(n, "matcher.", "mutual", d.matcher.mutual);
-      readKey(n, "matcher.", "symmetric", d.matcher.symmetric);
+      readEnum(n, "matcher.", "directions", &parseMatchDirections, d.matcher.directions);
     }
     if (const YAML::Node n = node["verifier"]) {
-      rejectUnknownKeys(n, "verifier.",
-                        {"max_iterations", "confidence", "inlier_distance", "min_inliers",
-                         "min_inlier_ratio", "max_rotation_sd", "max_near_fraction", "near_range",
-                         "min_azimuth_span", "min_line_spread", "min_height_spread",
-                         "min_sample_spread", "refine_iterations", "seed"});
+      rejectUnknownKeys(
+          n, "verifier.",
+          {"max_iterations", "confidence", "inlier_distance", "min_inliers", "min_inlier_ratio",
+           "max_rotation_sd", "max_near_fraction", "near_range", "min_azimuth_span",
+           "min_line_spread", "min_height_spread", "min_keypoint_overlap", "overlap_distance",
+           "min_sample_spread", "refine_iterations", "seed"});
       VerifierConfig& v = d.verifier;
       readKey(n, "verifier.", "max_iterations", v.max_iterations);
       readKey(n, "verifier.", "confidence", v.confidence);
@@ -358,6 +359,8 @@ DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::str
       readKey(n, "verifier.", "min_azimuth_span", v.min_azimuth_span);
       readKey(n, "verifier.", "min_line_spread", v.min_line_spread);
       readKey(n, "verifier.", "min_height_spread", v.min_height_spread);
+      readKey(n, "verifier.", "min_keypoint_overlap", v.min_keypoint_overlap);
+      readKey(n, "verifier.", "overlap_distance", v.overlap_distance);
       readKey(n, "verifier.", "min_sample_spread", v.min_sample_spread);
       readKey(n, "verifier.", "refine_iterations", v.refine_iterations);
       readKey(n, "verifier.", "seed", v.seed);

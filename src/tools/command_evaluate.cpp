@@ -631,7 +631,7 @@ void runEvaluate(const EvaluateOptions& o) {
     std::ofstream f(o.out + "/closures.csv");
     f << "config,query,match,category,correct_place,inliers,score,translation_error_m,"
          "rotation_error_deg,nees,rotation_sd_deg,near_fraction,azimuth_span_deg,line_spread_m,"
-         "height_spread_m,x,y,z,roll,pitch,yaw\n";
+         "height_spread_m,keypoint_overlap,x,y,z,roll,pitch,yaw\n";
     f << std::setprecision(8);
     for (std::size_t r = 0; r < rows.size(); ++r) {
       if (rows[r].protocol != Protocol::kVerified) continue;
@@ -659,8 +659,8 @@ void runEvaluate(const EvaluateOptions& o) {
           const Eigen::Vector3d rpy = c.transform.linear().eulerAngles(2, 1, 0).reverse();
           f << ',' << c.rotation_sd << ',' << c.geometry.near_fraction << ','
             << c.geometry.azimuth_span_deg << ',' << c.geometry.line_spread << ','
-            << c.geometry.height_spread << ',' << t.x() << ',' << t.y() << ',' << t.z() << ','
-            << rpy.x() << ',' << rpy.y() << ',' << rpy.z() << '\n';
+            << c.geometry.height_spread << ',' << c.keypoint_overlap << ',' << t.x() << ',' << t.y()
+            << ',' << t.z() << ',' << rpy.x() << ',' << rpy.y() << ',' << rpy.z() << '\n';
         }
       }
     }

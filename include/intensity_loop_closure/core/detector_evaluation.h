@@ -68,8 +68,9 @@ struct AcceptedClosure {
   Eigen::Isometry3d transform = Eigen::Isometry3d::Identity();
   /// Over (x, y, z, roll, pitch, yaw), metres and radians (LoopClosure::covariance).
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Identity();
-  double rotation_sd = 0.0;  ///< degrees (LoopClosure::rotation_sd)
-  InlierGeometry geometry;   ///< LoopClosure::geometry
+  double rotation_sd = 0.0;       ///< degrees (LoopClosure::rotation_sd)
+  InlierGeometry geometry;        ///< LoopClosure::geometry
+  double keypoint_overlap = 0.0;  ///< LoopClosure::keypoint_overlap
 };
 
 /// @brief What one query produced in one configuration.

@@ -24,28 +24,46 @@ struct VerifierConfig {
   /// ... and only when the fit determines the rotation: the rotation's standard deviation about
   /// its least determined axis at most this, degrees (0 = no limit). Inliers bunched on one
   /// facade or a few objects fit a wrong transform loosely. Measured on the simulated town drive
-  /// (`ilc evaluate`, FAST-ORB-HBST, every accepted candidate): 198 correct / 105 wrong closures
-  /// without the limit, 187 / 15 with 0.5 (then on the largest of roll, pitch and yaw); the
-  /// fits of real KITTI views 1-3 m away have up to 0.24 (test_loop_detector prints them).
+  /// (seed 1, `ilc evaluate`, FAST-ORB-HBST, every accepted closure judged by its pose): alone,
+  /// 0.5 left 3 closures wrong by more than 2 m / 10 degrees among 477 (repeated buildings 36 m
+  /// away, 19-24 inliers, 0.41-0.48 degrees) and 0.4 none among 456 (max F1 0.574); with the
+  /// keypoint overlap check below, 0.5 leaves none among 473 (max F1 0.595). The fits of real
+  /// KITTI views 1-3 m away have up to 0.19.
   double max_rotation_sd = 0.5;
   /// Degenerate inlier sets (each 0 = off; every measure is taken in both scans' frames and the
   /// worse one decides, so that (A, B) and (B, A) get the same decision):
   /// at most this fraction of the inliers within near_range of either sensor: points that move
   /// with the sensor (the vehicle, the person carrying it) or a passing object fit the identity.
+  /// (The simulated drives have no such points: it caught nothing there.)
   double max_near_fraction = 0.5;
   double near_range = 2.0;  ///< metres
   /// the inliers span at least this many degrees of azimuth (360 minus the largest gap).
   double min_azimuth_span = 0.0;
-  /// the inliers' second principal standard deviation at least this, metres (not on one line).
+  /// the inliers' second principal standard deviation at least this, metres (not on one line;
+  /// on the simulated drive the rotation check already rejects every such set first).
   double min_line_spread = 0.3;
   /// the inliers' heights (10th to 90th percentile of z) span at least this, metres (not only
-  /// road markings on the ground plane, which repeat along a road).
-  double min_height_spread = 0.0;
+  /// road markings on the ground plane, which repeat along a road). On the simulated drive
+  /// (seed 1, with the other checks at their defaults) the only 3 closures wrong by more than
+  /// 2 m / 10 degrees (70-190 m away) had inliers spanning 0.011-0.015 m of height; correct ones
+  /// span 0.5 m or more (median 2.3), but the real KITTI 00 revisit 52 / 4501, whose intensity
+  /// features are mostly road markings, spans only 0.21 m: hence 0.1.
+  double min_height_spread = 0.1;
   double min_sample_spread = 0.5;  ///< metres: a minimal sample's points must span a triangle
                                    ///< with every side at least this long (no degenerate sets)
-  int refine_iterations = 3;       ///< re-fit on the inliers and re-collect them at most this
-                                   ///< often, while the MSAC cost (sum of min(e^2, d^2)) falls
-  uint32_t seed = 42;              ///< RANSAC sampling is deterministic for a seed
+  /// Dense consistency of an accepted fit (checked by the loop detector, which has every
+  /// keypoint): at least this fraction of all keypoints with a 3D point, not only the paired
+  /// ones, must land within overlap_distance of a keypoint of the other scan, in both
+  /// directions (the smaller fraction decides; 0 = off). Objects that move with the sensor
+  /// (traffic alongside) fit a transform on their own; the rest of the two scenes then disagree.
+  /// Measured on the simulated drive (seed 1): correct closures 0.53-0.98 (1st percentile
+  /// 0.64, median 0.89); on seed 5 the two closures wrong by more than 2 m / 10 degrees (near
+  /// identity, 190 and 267 m away, 15 inliers each) have 0.43 and 0.30.
+  double min_keypoint_overlap = 0.5;
+  double overlap_distance = 1.0;  ///< metres
+  int refine_iterations = 3;      ///< re-fit on the inliers and re-collect them at most this
+                                  ///< often, while the MSAC cost (sum of min(e^2, d^2)) falls
+  uint32_t seed = 42;             ///< RANSAC sampling is deterministic for a seed
 
   /// @brief Problems naming the parameter, its value and the allowed range; empty when valid.
   std::vector<std::string> validate() const;
@@ -110,6 +128,13 @@ double symmetricRotationStdDevDeg(const Eigen::Isometry3d& transform,
                                   const std::vector<Eigen::Vector3d>& src,
                                   const std::vector<Eigen::Vector3d>& dst,
                                   const std::vector<int>& indices);
+
+/// @brief The fraction of @p query points that @p transform (p_match = T p_query) moves within
+/// @p distance metres of some @p match point, and the same from @p match with the inverse: the
+/// smaller of the two (symmetric in the sides). 0 when either set is empty.
+double keypointOverlap(const Eigen::Isometry3d& transform,
+                       const std::vector<Eigen::Vector3d>& query,
+                       const std::vector<Eigen::Vector3d>& match, double distance);
 
 /// @brief Verifies with a fixed configuration (validated at construction).
 class GeometricVerifier {

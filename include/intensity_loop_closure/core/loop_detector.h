@@ -38,6 +38,15 @@ enum class IndexType {
 IndexType parseIndexType(const std::string& text);
 std::string toString(IndexType type);
 
+/// @brief Which nearest-neighbour directions pair two descriptors.
+enum class MatchDirections {
+  kQuery,   ///< query to candidate only (ratio test in that direction)
+  kEither,  ///< the pairs of either direction (each with its own ratio test)
+  kBoth,    ///< mutual nearest neighbours that pass the ratio test in both directions
+};
+MatchDirections parseMatchDirections(const std::string& text);
+std::string toString(MatchDirections directions);
+
 /// @brief How descriptors of a query and a candidate are paired for verification.
 struct MatcherConfig {
   /// A pair is kept when the nearest neighbour is closer than this fraction of the second
@@ -53,9 +62,12 @@ struct MatcherConfig {
   double max_l2 = 0.7;
   /// Keep only pairs that are each other's nearest neighbour.
   bool mutual = false;
-  /// Pairs from both directions (query to candidate and candidate to query, each with the ratio
-  /// test), so that verifying (A, B) and (B, A) starts from the same pairs.
-  bool symmetric = true;
+  /// Which directions of the nearest-neighbour search make a pair (kBoth and kEither give the
+  /// same pairs for (A, B) and (B, A), so that verification decides the same both ways).
+  /// Measured on the simulated drive (seed 1, every accepted closure judged by its pose, other
+  /// checks at their defaults of then): query 504 accepted / 12 wrong by more than 2 m / 10
+  /// degrees, either 486 / 11, both 485 / 6 (recall at 100 % precision 0.25, 0.22, 0.27).
+  MatchDirections directions = MatchDirections::kBoth;
 };
 
 /// @brief Everything that configures a detector.
@@ -127,11 +139,12 @@ struct LoopClosure {
   int matches = 0;     ///< descriptor pairs (0 without verification)
   int inliers = 0;     ///< RANSAC inliers (0 without verification)
   bool verified = false;
-  double rmse = 0.0;          ///< metres, over the inliers
-  double rotation_sd = 0.0;   ///< degrees (VerificationResult::rotation_sd)
-  InlierGeometry geometry;    ///< shape of the inlier set (VerificationResult::geometry)
-  bool icp_refined = false;   ///< the transform is GICP's (else RANSAC's)
-  double icp_fitness = -1.0;  ///< metres^2 when ICP ran, else -1
+  double rmse = 0.0;              ///< metres, over the inliers
+  double rotation_sd = 0.0;       ///< degrees (VerificationResult::rotation_sd)
+  InlierGeometry geometry;        ///< shape of the inlier set (VerificationResult::geometry)
+  double keypoint_overlap = 0.0;  ///< keypointOverlap() of the fit over every keypoint
+  bool icp_refined = false;       ///< the transform is GICP's (else RANSAC's)
+  double icp_fitness = -1.0;      ///< metres^2 when ICP ran, else -1
   /// Pose of the query sensor frame in the match sensor frame (p_match = transform * p_query);
   /// identity without verification.
   Eigen::Isometry3d transform = Eigen::Isometry3d::Identity();
