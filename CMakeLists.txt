@@ -128,6 +128,8 @@ set(ILC_CORE_SOURCES
   src/core/ground_truth.cpp
   src/core/evaluation.cpp
   src/core/detector_evaluation.cpp
+  # pose-graph backend (issue 18): the absolute trajectory error (Eigen only)
+  src/core/trajectory_error.cpp
 )
 add_library(ilc_core ${ILC_CORE_SOURCES})
 target_include_directories(ilc_core PUBLIC
@@ -212,6 +214,8 @@ set(ILC_CORE_TESTS
   ground_truth
   evaluation
   detector_evaluation
+  # pose-graph backend (issue 18)
+  trajectory_error
 )
 if(ILC_CORE_ONLY)
   find_package(GTest QUIET)
