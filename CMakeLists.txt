@@ -56,7 +56,7 @@ if(NOT ILC_CORE_ONLY)
   generate_messages(DEPENDENCIES std_msgs geometry_msgs)
   catkin_package(
     INCLUDE_DIRS include
-    LIBRARIES ilc_core ilc_io ilc_ros ilc_nodelet
+    LIBRARIES ilc_core ilc_backend ilc_io ilc_ros ilc_nodelet
     CATKIN_DEPENDS roscpp nodelet pluginlib sensor_msgs std_msgs geometry_msgs visualization_msgs
                    image_transport cv_bridge tf2_ros tf2_msgs message_runtime)
   set(ILC_LIB_DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
@@ -145,6 +145,17 @@ ilc_target_warnings(ilc_core)
 target_compile_options(ilc_core PRIVATE -fno-math-errno)
 
 # --------------------------------------------------------------------------------------------
+# Pose-graph backend (issue 18): a reference backend for the loop closures, ROS-free, with
+# Ceres. Not a runtime stage of the detector: the nodelet does not link it.
+# --------------------------------------------------------------------------------------------
+find_package(Ceres REQUIRED)
+add_library(ilc_backend src/core/pose_graph.cpp)
+# Ceres stays private (pose_graph.h does not include it); as an imported target its include
+# directories are SYSTEM, so its headers are not held to -Wconversion -Werror.
+target_link_libraries(ilc_backend PUBLIC ilc_core PRIVATE Ceres::ceres)
+ilc_target_warnings(ilc_backend)
+
+# --------------------------------------------------------------------------------------------
 # I/O library: ROS-free readers of files (KITTI .bin, PCD) and YAML configuration.
 # --------------------------------------------------------------------------------------------
 add_library(ilc_io
@@ -216,6 +227,7 @@ set(ILC_CORE_TESTS
   detector_evaluation
   # pose-graph backend (issue 18)
   trajectory_error
+  pose_graph
 )
 if(ILC_CORE_ONLY)
   find_package(GTest QUIET)
@@ -243,6 +255,7 @@ if(ILC_CORE_ONLY OR CATKIN_ENABLE_TESTING)
   foreach(name ${ILC_CORE_TESTS})
     ilc_add_core_test(${name})
   endforeach()
+  target_link_libraries(test_pose_graph ilc_backend)
 endif()
 
 # Google Benchmark programs: benchmark/bench_<name>.cpp (they print figures; they are not tests).
@@ -431,7 +444,7 @@ if(ILC_BUILD_FUZZERS)
   target_link_libraries(fuzz_pointcloud2 ilc_ros)
 endif()
 
-install(TARGETS ilc_core ilc_io ilc_ros ilc_nodelet
+install(TARGETS ilc_core ilc_backend ilc_io ilc_ros ilc_nodelet
   ARCHIVE DESTINATION ${ILC_LIB_DESTINATION}
   LIBRARY DESTINATION ${ILC_LIB_DESTINATION})
 install(TARGETS ilc loop_closure_node RUNTIME DESTINATION ${ILC_BIN_DESTINATION})

@@ -31,6 +31,8 @@
   <depend>eigen</depend>
   <depend>libsqlite3-dev</depend>
   <depend>yaml-cpp</depend>
+  <!-- The reference pose-graph backend (ilc_backend) solves with Ceres. -->
+  <depend>libceres-dev</depend>
 
   <!-- The launch files start rviz on request (rviz:=true); the package runs without it. -->
   <exec_depend>rviz</exec_depend>
