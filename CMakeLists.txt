@@ -271,6 +271,8 @@ set(ILC_BENCHMARKS
   simulator
   # loop detector (issue 6)
   loop_detector
+  # pose-graph backend (issue 18)
+  pose_graph
 )
 if(ILC_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
@@ -279,6 +281,7 @@ if(ILC_BUILD_BENCHMARKS)
     target_link_libraries(bench_${name} ilc_test_support benchmark::benchmark)
     ilc_target_warnings(bench_${name})
   endforeach()
+  target_link_libraries(bench_pose_graph ilc_backend)
 endif()
 
 if(ILC_CORE_ONLY)

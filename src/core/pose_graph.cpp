@@ -4,6 +4,7 @@
 #include <ceres/rotation.h>
 #include <ceres/version.h>
 
+#include <algorithm>
 #include <cmath>
 #include <deque>
 #include <stdexcept>
@@ -129,6 +130,9 @@ std::vector<std::string> PoseGraphConfig::validate() const {
   if (num_threads < 1 || num_threads > 256) {
     problems.push_back(describeProblem("num_threads", num_threads, "1 to 256"));
   }
+  if (local_margin < 0) {
+    problems.push_back(describeProblem("local_margin", local_margin, "0 or more nodes"));
+  }
   return problems;
 }
 
@@ -178,6 +182,11 @@ struct PoseGraph::Impl {
   std::unique_ptr<ceres::LossFunction> loop_loss;
   std::unique_ptr<ceres::LossFunction> odometry_loss;
   ceres::Problem problem{problemOptions()};
+  /// Nodes 1 .. held - 1 are constant in the problem (held back by the last local update).
+  std::size_t held = 1;
+  /// The oldest node touched since the last solve (nodes.size() when nothing was).
+  std::size_t oldest_touched = 0;
+  bool solved_once = false;
 
   static ceres::Problem::Options problemOptions() {
     ceres::Problem::Options o;
@@ -223,7 +232,23 @@ struct PoseGraph::Impl {
     Node& a = nodes[from];
     Node& b = nodes[to];
     e.block = problem.AddResidualBlock(cost, loss, a.position, a.rotation, b.position, b.rotation);
+    oldest_touched = std::min(oldest_touched, std::min(from, to));
     return e;
+  }
+
+  /// Makes nodes 1 .. first_free - 1 constant and the rest variable, changing only the nodes
+  /// whose state differs from the previous solve's.
+  void holdBefore(std::size_t first_free) {
+    first_free = std::max<std::size_t>(first_free, 1);
+    for (std::size_t i = first_free; i < held; ++i) {
+      problem.SetParameterBlockVariable(nodes[i].position);
+      problem.SetParameterBlockVariable(nodes[i].rotation);
+    }
+    for (std::size_t i = held; i < first_free; ++i) {
+      problem.SetParameterBlockConstant(nodes[i].position);
+      problem.SetParameterBlockConstant(nodes[i].rotation);
+    }
+    held = first_free;
   }
 
   LoopEdgeState state(const Edge& e) const {
@@ -265,6 +290,7 @@ std::size_t PoseGraph::addPose(const Eigen::Isometry3d& odometry_pose) {
     const std::size_t last = m.nodes.size() - 1;
     start = m.estimate(last) * (m.nodes[last].odometry.inverse() * odometry_pose);
   }
+  m.oldest_touched = std::min(m.oldest_touched, m.nodes.size());
   m.nodes.push_back(Impl::Node{});
   Impl::Node& n = m.nodes.back();
   n.odometry = odometry_pose;
@@ -309,11 +335,23 @@ std::size_t PoseGraph::addLoopEdge(std::size_t match, std::size_t query,
   return m.loop_edges.size() - 1;
 }
 
-PoseGraphSummary PoseGraph::optimise() {
+PoseGraphSummary PoseGraph::optimise() { return solve(!impl_->config.local_update); }
+PoseGraphSummary PoseGraph::optimiseAll() { return solve(true); }
+
+PoseGraphSummary PoseGraph::solve(bool all) {
   Impl& m = *impl_;
   PoseGraphSummary out;
   out.loop_edges = m.loop_edges.size();
   if (m.nodes.size() >= 2 && m.problem.NumResidualBlocks() > 0) {
+    std::size_t first_free = 1;
+    if (!all && m.solved_once) {
+      const std::size_t margin = static_cast<std::size_t>(m.config.local_margin);
+      // Nothing new: re-solve the newest margin nodes (a cheap no-op at a minimum).
+      const std::size_t oldest = std::min(m.oldest_touched, m.nodes.size() - 1);
+      first_free = oldest > margin ? oldest - margin : 1;
+    }
+    m.holdBefore(first_free);
+    out.free_nodes = m.nodes.size() - std::max<std::size_t>(first_free, 1);
     ceres::Solver::Options options;
     options.minimizer_type = ceres::TRUST_REGION;
     options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
@@ -334,6 +372,8 @@ PoseGraphSummary PoseGraph::optimise() {
     out.solve_ms = summary.total_time_in_seconds * 1000.0;
     out.converged = summary.termination_type == ceres::CONVERGENCE;
     out.report = summary.BriefReport();
+    m.solved_once = true;
+    m.oldest_touched = m.nodes.size();
   } else {
     out.converged = true;
     out.report = "nothing to solve";

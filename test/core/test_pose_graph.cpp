@@ -199,7 +199,7 @@ TEST(PoseGraph, SquareDriveTwiceWithDriftingOdometryIsCorrectedByTheLoopClosures
   const DriveResult r = runDrive(d, {}, PoseGraphConfig{});
   const double optimised_ate = ate(r.poses, d);
   std::printf("optimised ATE %.4f m, %d iterations in the last update\n", optimised_ate,
-              r.last.iterations);  // measured
+              r.last.iterations);  // measured 0.0398 m (local updates), 0.0385 m (full solves)
   EXPECT_LT(optimised_ate, kAteGoal);
   EXPECT_TRUE(r.last.converged) << r.last.report;
   EXPECT_EQ(r.last.loop_edges, static_cast<std::size_t>(kLap));
@@ -226,22 +226,72 @@ TEST(PoseGraph, SquareDriveTwiceWithDriftingOdometryIsCorrectedByTheLoopClosures
   const PoseGraphSummary s = batch.optimise();
   EXPECT_TRUE(s.converged) << s.report;
   EXPECT_LT(s.final_cost, s.initial_cost);
-  // Both are minima of the same cost; the incremental one stopped at function_tolerance.
-  EXPECT_LT(largestDistance(batch.poses(), r.poses), 0.01);
+  EXPECT_EQ(s.free_nodes, static_cast<std::size_t>(kPoses - 1));  // the first solve is full
+  // The incremental run made local updates (the default), which hold the oldest nodes: it is
+  // within the goal but not the full solution (measured: up to 0.154 m apart at single nodes).
+  std::printf("local updates vs full solve: %.3f m at most\n",
+              largestDistance(batch.poses(), r.poses));
+  // A full solve from there reaches the batch solution: two minima of the same cost, apart by
+  // the solver's function_tolerance only.
+  const DriveResult full = [&] {
+    PoseGraphConfig c;
+    c.local_update = false;
+    return runDrive(d, {}, c);
+  }();
+  EXPECT_LT(ate(full.poses, d), kAteGoal);
+  EXPECT_LT(largestDistance(batch.poses(), full.poses), 0.01);
+}
+
+TEST(PoseGraph, ALocalUpdateMovesOnlyTheNodesFromTheMarginBeforeTheClosuresMatch) {
+  // A 200 m straight drive whose odometry underestimates each metre by 1 cm; one closure
+  // 50 -> 199 with the true relative pose (149 m, odometry says 147.5). Least squares: the
+  // closure is what moves the nodes here (Cauchy would weigh the 3 m against the odometry).
+  PoseGraphConfig config;
+  config.loop_loss = RobustLoss::kNone;
+  config.local_margin = 20;
+  PoseGraph graph(config);
+  for (int i = 0; i < 200; ++i) {
+    const std::size_t k = graph.addPose(pose(0.99 * i, 0.0, 0.0, 0.0));
+    if (k > 0) graph.addOdometryEdge(k - 1, k, diagonal(0.02, 0.002));
+  }
+  graph.addLoopEdge(0, 10, pose(10.0, 0.0, 0.0, 0.0), diagonal(0.02, 0.002));
+  const PoseGraphSummary first = graph.optimise();
+  EXPECT_EQ(first.free_nodes, 199u);  // the first solve is full
+  const std::vector<Eigen::Isometry3d> before = graph.poses();
+  graph.addLoopEdge(50, 199, pose(149.0, 0.0, 0.0, 0.0), diagonal(0.02, 0.002));
+  const PoseGraphSummary local = graph.optimise();
+  // Free: nodes 30 (= 50 - 20) to 199.
+  EXPECT_EQ(local.free_nodes, 170u);
+  for (std::size_t i = 0; i < 30; ++i) {
+    EXPECT_EQ(graph.pose(i).translation(), before[i].translation()) << i;  // held: unchanged
+  }
+  EXPECT_GT(graph.pose(199).translation().x() - before[199].translation().x(), 1.0);
+  // optimiseAll() frees every node but the first.
+  const PoseGraphSummary all = graph.optimiseAll();
+  EXPECT_EQ(all.free_nodes, 199u);
+  EXPECT_TRUE(all.converged) << all.report;
+  // Nothing new: a local update re-solves only the newest margin.
+  EXPECT_EQ(graph.optimise().free_nodes, 21u);
 }
 
 TEST(PoseGraph, WrongClosuresAreDownweightedByTheRobustLossAndDamageTheMapWithout) {
   const Drive d = squareDrive(7);
   const std::vector<Outlier> outliers = wrongClosures(d, 10, 99);
   const double odometry_ate = ate(d.odometry, d);
-  const DriveResult clean = runDrive(d, {}, PoseGraphConfig{});
-  const DriveResult robust = runDrive(d, outliers, PoseGraphConfig{});
-  PoseGraphConfig plain;
+  // Full solves: the property tested is the cost function's. (Local updates hold different
+  // nodes when a wrong closure reaches further back, which adds their own approximation.)
+  PoseGraphConfig config;
+  config.local_update = false;
+  const DriveResult clean = runDrive(d, {}, config);
+  const DriveResult robust = runDrive(d, outliers, config);
+  PoseGraphConfig plain = config;
   plain.loop_loss = RobustLoss::kNone;
   const DriveResult damaged = runDrive(d, outliers, plain);
   const double robust_ate = ate(robust.poses, d), damaged_ate = ate(damaged.poses, d);
   std::printf("ATE: odometry %.3f, clean %.4f, 10 wrong + Cauchy %.4f, 10 wrong + none %.3f m\n",
               odometry_ate, ate(clean.poses, d), robust_ate, damaged_ate);
+  // measured: 1.318, 0.0385, 0.0378, 5.537 m; over seeds 1-12 Cauchy 0.028-0.055 m, the
+  // largest node distance to the clean solution 0.024-0.088 m, none 5.0-5.6 m
 
   ASSERT_EQ(robust.wrong.size(), 10u);
   // Every wrong closure reached the graph with a residual far outside its covariance.
@@ -279,7 +329,7 @@ TEST(PoseGraph, HuberIsNotEnoughForConfidentWrongClosures) {
   const DriveResult c = runDrive(d, outliers, PoseGraphConfig{});
   const double huber_ate = ate(h.poses, d), cauchy_ate = ate(c.poses, d);
   std::printf("ATE with 10 wrong closures: Huber %.3f m, Cauchy %.4f m\n", huber_ate,
-              cauchy_ate);  // measured
+              cauchy_ate);  // measured 4.800 m, 0.0395 m
   EXPECT_LT(cauchy_ate, kAteGoal);
   EXPECT_GT(huber_ate, 5.0 * kAteGoal);
 }

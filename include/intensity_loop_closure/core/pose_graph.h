@@ -54,6 +54,21 @@ struct PoseGraphConfig {
   double function_tolerance = 1e-6;
   /// Threads for Jacobian evaluation and the linear solver.
   int num_threads = 1;
+  /// Local updates: optimise() moves only the nodes from local_margin before the oldest node
+  /// that a node or edge added since the previous solve touches, up to the newest; the older
+  /// nodes stay where the previous solves put them. A closure k -> m then costs in proportion
+  /// to k - m rather than to the graph. It is an approximation (older nodes never see later
+  /// closures): call optimiseAll() now and then (e.g. when idle, or before saving the map).
+  /// Measured (bench_pose_graph, 100-keyframe laps, closure every 5th keyframe, 2000 nodes):
+  /// update after a closure 4.5 ms local vs 136 ms full (goal: 50 ms), and a full solve
+  /// afterwards moves no node more than 2.3 cm; on test_pose_graph's square drive (heading
+  /// 0.8 rad off before the closures) the ATE is 4.0 cm local vs 3.9 cm full, but single
+  /// nodes end up to 15 cm from the full solution. A closure to the first node still frees
+  /// the whole graph.
+  bool local_update = true;
+  /// Nodes (keyframes) before the oldest touched node that a local update frees as well, so
+  /// that the correction can spread past the closure's match.
+  int local_margin = 20;
 
   /// @brief Problems naming the parameter, its value and the allowed range; empty when valid.
   std::vector<std::string> validate() const;
@@ -84,6 +99,7 @@ struct PoseGraphSummary {
   double final_cost = 0.0;     ///< ... after it
   double solve_ms = 0.0;       ///< milliseconds, wall clock of the Ceres solve
   bool converged = false;      ///< a tolerance was met (false: iteration limit or failure)
+  std::size_t free_nodes = 0;  ///< nodes the solve could move (all but node 0 unless local)
   std::size_t loop_edges = 0;  ///< loop edges in the graph
   /// Loop edges whose robust weight rho'(s) at the solution is below 0.5 (see LoopEdgeState):
   /// for Cauchy a whitened residual above loss_scale, for Huber above 2 loss_scale; always 0
@@ -140,9 +156,13 @@ class PoseGraph {
   std::size_t addLoopEdge(std::size_t match, std::size_t query,
                           const Eigen::Isometry3d& match_T_query, const Covariance6& covariance);
 
-  /// @brief Solves from the current estimate (warm start) and keeps the result. With fewer
-  /// than two nodes there is nothing to solve (zero iterations, converged).
+  /// @brief Solves from the current estimate (warm start) and keeps the result: a local update
+  /// (see PoseGraphConfig::local_update) or, without local_update or the first time, a full
+  /// solve. With fewer than two nodes or no edges there is nothing to solve (zero iterations,
+  /// converged).
   PoseGraphSummary optimise();
+  /// @brief A full solve from the current estimate: every node but node 0 is free.
+  PoseGraphSummary optimiseAll();
 
   /// @brief The current estimate of node @p index (metres). Throws std::out_of_range.
   Eigen::Isometry3d pose(std::size_t index) const;
@@ -164,6 +184,7 @@ class PoseGraph {
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
+  PoseGraphSummary solve(bool all);
 };
 
 }  // namespace ilc
