@@ -171,7 +171,6 @@ struct PoseGraph::Impl {
   struct Edge {
     std::size_t from = 0, to = 0;
     RelativePoseError error;
-    ceres::ResidualBlockId block = nullptr;
   };
 
   PoseGraphConfig config;
@@ -226,12 +225,12 @@ struct PoseGraph::Impl {
     if (!measured.matrix().allFinite()) {
       throw std::invalid_argument(std::string(what) + ": the measured transform is not finite");
     }
-    Edge e{from, to, RelativePoseError(measured, sqrtInformation(covariance, what)), nullptr};
+    Edge e{from, to, RelativePoseError(measured, sqrtInformation(covariance, what))};
     auto* cost = new ceres::AutoDiffCostFunction<RelativePoseError, 6, 3, 4, 3, 4>(
         new RelativePoseError(e.error));
     Node& a = nodes[from];
     Node& b = nodes[to];
-    e.block = problem.AddResidualBlock(cost, loss, a.position, a.rotation, b.position, b.rotation);
+    problem.AddResidualBlock(cost, loss, a.position, a.rotation, b.position, b.rotation);
     oldest_touched = std::min(oldest_touched, std::min(from, to));
     return e;
   }

@@ -59,12 +59,12 @@ struct PoseGraphConfig {
   /// nodes stay where the previous solves put them. A closure k -> m then costs in proportion
   /// to k - m rather than to the graph. It is an approximation (older nodes never see later
   /// closures): call optimiseAll() now and then (e.g. when idle, or before saving the map).
-  /// Measured (bench_pose_graph, 100-keyframe laps, closure every 5th keyframe, 2000 nodes):
-  /// update after a closure 4.5 ms local vs 136 ms full (goal: 50 ms), and a full solve
-  /// afterwards moves no node more than 2.3 cm; on test_pose_graph's square drive (heading
-  /// 0.8 rad off before the closures) the ATE is 4.0 cm local vs 3.9 cm full, but single
-  /// nodes end up to 15 cm from the full solution. A closure to the first node still frees
-  /// the whole graph.
+  /// Measured (bench_pose_graph, 100-keyframe laps, closure every 5th keyframe, 2000 nodes,
+  /// median of 3): update after a closure 2.8 ms local vs 112 ms full (goal: 50 ms), and a
+  /// full solve afterwards moves no node more than 2.3 cm; on test_pose_graph's square drive
+  /// (heading 0.8 rad off before the closures) the ATE is 4.0 cm local vs 3.9 cm full, but
+  /// single nodes end up to 15 cm from the full solution. A closure to the first node still
+  /// frees the whole graph.
   bool local_update = true;
   /// Nodes (keyframes) before the oldest touched node that a local update frees as well, so
   /// that the correction can spread past the closure's match.
