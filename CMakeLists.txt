@@ -336,7 +336,7 @@ add_executable(ilc
   src/tools/command_evaluate.cpp
 )
 target_include_directories(ilc PRIVATE src/tools)
-target_link_libraries(ilc ilc_ros nlohmann_json::nlohmann_json)
+target_link_libraries(ilc ilc_ros ilc_backend nlohmann_json::nlohmann_json)
 ilc_target_warnings(ilc)
 
 # Measurement programs that need ROS (bags): they print tables, they are not tests.

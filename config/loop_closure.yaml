@@ -58,6 +58,11 @@ verifier:                 # RANSAC on 3D-3D pairs (the keypoints' 3D points)
   min_azimuth_span: 0.0   # degrees of azimuth the inliers cover (off by default)
   min_keypoint_overlap: 0.5  # fraction of all keypoints (not only the pairs) that the fit puts
   overlap_distance: 1.0      # within this many metres of the other scan's keypoints, both ways
+  # Covariance of an accepted closure: covariance_scale x the fit's, plus these floors (the fit
+  # alone is about 35x too confident); a consistent covariance gives NEES 6 (`ilc evaluate`).
+  covariance_scale: 1.0
+  min_translation_sd: 0.05  # metres, on x, y and z
+  min_rotation_sd: 0.3      # degrees, on roll, pitch and yaw
   min_sample_spread: 0.5  # metres, sides of a minimal sample's triangle
   refine_iterations: 3
   seed: 42

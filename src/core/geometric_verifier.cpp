@@ -79,6 +79,12 @@ std::vector<std::string> VerifierConfig::validate() const {
   if (!(min_keypoint_overlap >= 0.0 && min_keypoint_overlap <= 1.0))
     bad("min_keypoint_overlap", min_keypoint_overlap, "0 (off) to 1");
   if (!(overlap_distance > 0.0)) bad("overlap_distance", overlap_distance, "more than 0 metres");
+  if (!(covariance_scale > 0.0) || !std::isfinite(covariance_scale))
+    bad("covariance_scale", covariance_scale, "more than 0, finite");
+  if (!(min_translation_sd >= 0.0) || !std::isfinite(min_translation_sd))
+    bad("min_translation_sd", min_translation_sd, "0 or more metres");
+  if (!(min_rotation_sd >= 0.0) || !std::isfinite(min_rotation_sd))
+    bad("min_rotation_sd", min_rotation_sd, "0 or more degrees");
   if (refine_iterations < 0 || refine_iterations > 100)
     bad("refine_iterations", refine_iterations, "0 to 100");
   return problems;
@@ -348,7 +354,12 @@ VerificationResult GeometricVerifier::verify(const std::vector<Eigen::Vector3d>&
                .squaredNorm();
   }
   result.rmse = std::sqrt(ssr / std::max(1, result.inliers));
-  result.covariance = fitCovariance(best_t, query, match, inliers);
+  result.covariance = config_.covariance_scale * fitCovariance(best_t, query, match, inliers);
+  const double rot_floor = config_.min_rotation_sd * M_PI / 180.0;
+  for (int k = 0; k < 3; ++k) {
+    result.covariance(k, k) += config_.min_translation_sd * config_.min_translation_sd;
+    result.covariance(k + 3, k + 3) += rot_floor * rot_floor;
+  }
   result.rotation_sd = symmetricRotationStdDevDeg(best_t, query, match, inliers);
   {
     const InlierGeometry gq = inlierGeometry(query, inliers, config_.near_range);

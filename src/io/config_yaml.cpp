@@ -346,7 +346,8 @@ DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::str
           {"max_iterations", "confidence", "inlier_distance", "min_inliers", "min_inlier_ratio",
            "max_rotation_sd", "max_near_fraction", "near_range", "min_azimuth_span",
            "min_line_spread", "min_height_spread", "min_keypoint_overlap", "overlap_distance",
-           "min_sample_spread", "refine_iterations", "seed"});
+           "covariance_scale", "min_translation_sd", "min_rotation_sd", "min_sample_spread",
+           "refine_iterations", "seed"});
       VerifierConfig& v = d.verifier;
       readKey(n, "verifier.", "max_iterations", v.max_iterations);
       readKey(n, "verifier.", "confidence", v.confidence);
@@ -361,6 +362,9 @@ DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::str
       readKey(n, "verifier.", "min_height_spread", v.min_height_spread);
       readKey(n, "verifier.", "min_keypoint_overlap", v.min_keypoint_overlap);
       readKey(n, "verifier.", "overlap_distance", v.overlap_distance);
+      readKey(n, "verifier.", "covariance_scale", v.covariance_scale);
+      readKey(n, "verifier.", "min_translation_sd", v.min_translation_sd);
+      readKey(n, "verifier.", "min_rotation_sd", v.min_rotation_sd);
       readKey(n, "verifier.", "min_sample_spread", v.min_sample_spread);
       readKey(n, "verifier.", "refine_iterations", v.refine_iterations);
       readKey(n, "verifier.", "seed", v.seed);

@@ -28,6 +28,9 @@
 #include "intensity_loop_closure/core/evaluation.h"
 #include "intensity_loop_closure/core/ground_truth.h"
 #include "intensity_loop_closure/core/panorama_builder.h"
+#include "intensity_loop_closure/core/pose_graph.h"
+#include "intensity_loop_closure/core/sim_output.h"
+#include "intensity_loop_closure/core/trajectory_error.h"
 #include "intensity_loop_closure/io/config_yaml.h"
 
 namespace ilc {
@@ -41,7 +44,11 @@ struct EvaluateOptions {
   std::string ground_truth;
   std::string gt_format;  ///< "" = tum for bags, kitti for KITTI folders
   std::string times;
+  std::string odometry;  ///< TUM file of the odometry the scans come with ("" = none)
+  OdometryNoise odometry_noise;
+  PoseGraphConfig backend;
   double stamp_tolerance = 0.05;
+  double stamp_offset = 0.0;  ///< seconds from a scan's stamp to the time its pose is taken at
   std::string config;
   std::string sweep;
   std::string vocabulary_dir;
@@ -217,6 +224,74 @@ JudgedClosures judgeClosures(const std::vector<QueryOutcome>& outcomes,
     }
   }
   return j;
+}
+
+/// The reference backend on one configuration's closures: a node per evaluated scan at its
+/// odometry pose, odometry edges between consecutive scans, a loop edge per accepted closure,
+/// one full solve; the absolute trajectory errors (evo's APE with SE(3) alignment) of the
+/// odometry and of the optimised trajectory against the ground truth.
+/// A pose graph of @p odometry: a node per scan, odometry edges between consecutive ones.
+PoseGraph odometryGraph(const std::vector<Eigen::Isometry3d>& odometry, const EvaluateOptions& o) {
+  PoseGraph graph(o.backend);
+  for (std::size_t i = 0; i < odometry.size(); ++i) {
+    graph.addPose(odometry[i]);
+    if (i > 0) {
+      graph.addOdometryEdge(
+          i - 1, i, odometryCovariance(odometry[i - 1].inverse() * odometry[i], o.odometry_noise));
+    }
+  }
+  return graph;
+}
+
+nlohmann::json optimiseTrajectory(const std::vector<QueryOutcome>& outcomes,
+                                  const std::vector<Eigen::Isometry3d>& odometry,
+                                  const std::vector<std::optional<Eigen::Isometry3d>>& truth,
+                                  const std::vector<RevisitInfo>& revisits,
+                                  const std::vector<double>& stamps, const EvaluateOptions& o,
+                                  const std::string& file) {
+  PoseGraph graph = odometryGraph(odometry, o);
+  Eigen::Matrix<double, 6, 6> typical = Eigen::Matrix<double, 6, 6>::Zero();
+  std::size_t closures = 0;
+  for (const QueryOutcome& q : outcomes) {
+    for (const AcceptedClosure& c : q.closures) {
+      graph.addLoopEdge(c.match, q.query, c.transform, c.covariance);
+      typical += c.covariance;
+      ++closures;
+    }
+  }
+  const PoseGraphSummary summary = graph.optimiseAll();
+  // The reference the detector is measured against: the same backend given the true relative
+  // pose of every query with a true loop (to its nearest earlier scan), with the mean
+  // covariance of the detector's closures. What no detector can beat on this drive.
+  PoseGraph oracle = odometryGraph(odometry, o);
+  if (closures > 0) typical /= static_cast<double>(closures);
+  if (closures == 0) typical = Eigen::Matrix<double, 6, 6>::Identity() * 0.01;
+  std::size_t oracle_edges = 0;
+  for (std::size_t i = 0; i < revisits.size(); ++i) {
+    if (!revisits[i].nearest || !truth[i]) continue;
+    const std::size_t j = *revisits[i].nearest;
+    oracle.addLoopEdge(j, i, truth[j]->inverse() * *truth[i], typical);
+    ++oracle_edges;
+  }
+  oracle.optimiseAll();
+  const std::vector<Eigen::Isometry3d> optimised = graph.poses();
+  writeTumPoses(file, stamps, optimised);
+  const TrajectoryError before = absoluteTrajectoryError(odometry, truth);
+  const TrajectoryError after = absoluteTrajectoryError(optimised, truth);
+  const TrajectoryError best = absoluteTrajectoryError(oracle.poses(), truth);
+  return {{"ate_odometry_m", before.rmse},
+          {"ate_optimised_m", after.rmse},
+          {"ate_true_closures_m", best.rmse},
+          {"true_closures", oracle_edges},
+          {"ate_optimised_max_m", after.max},
+          {"ate_poses", after.count},
+          {"loop_edges", summary.loop_edges},
+          {"loop_edges_downweighted", summary.loop_edges_downweighted},
+          {"solve_ms", summary.solve_ms},
+          {"iterations", summary.iterations},
+          {"converged", summary.converged},
+          {"optimised_tum", file},
+          {"ate", "RMSE of positions after SE(3) alignment to the ground truth (evo_ape --align)"}};
 }
 
 std::string fixed(double v, int digits) {
@@ -397,11 +472,26 @@ void runEvaluate(const EvaluateOptions& o) {
   progress.finish();
 
   // Ground truth of the evaluated scans.
-  const PoseAssociation association =
-      associatePoses(evaluation.stamps(), trajectory, o.stamp_tolerance);
+  // A scan's pose is taken at its stamp plus the offset: for a sweep stamped at its start, half
+  // the sweep gives the time whose pose the undistorted points agree with best.
+  std::vector<double> pose_times = evaluation.stamps();
+  for (double& t : pose_times) t += o.stamp_offset;
+  const PoseAssociation association = associatePoses(pose_times, trajectory, o.stamp_tolerance);
   ScanPositions positions;
   for (const auto& p : association.poses)
     positions.push_back(p ? std::optional<Eigen::Vector3d>(p->translation()) : std::nullopt);
+
+  // The odometry the scans come with, for the reference backend.
+  std::vector<Eigen::Isometry3d> odometry;
+  if (!o.odometry.empty()) {
+    const PoseAssociation odo = associatePoses(
+        pose_times, readGroundTruth(o.odometry, PoseFormat::kTum), o.stamp_tolerance);
+    if (odo.missing > 0)
+      throw std::runtime_error("--odometry '" + o.odometry + "' has no pose within " +
+                               std::to_string(o.stamp_tolerance) + " s of " +
+                               std::to_string(odo.missing) + " of the evaluated scans");
+    for (const auto& p : odo.poses) odometry.push_back(*p);
+  }
 
   std::set<double> distances = {3.0, 5.0, 10.0, o.gt_distance};
   std::vector<Row> rows;
@@ -435,6 +525,7 @@ void runEvaluate(const EvaluateOptions& o) {
   j["ground_truth"] = {{"format", toString(format)},
                        {"poses", trajectory.size()},
                        {"stamp_tolerance_s", o.stamp_tolerance},
+                       {"stamp_offset_s", o.stamp_offset},
                        {"association",
                         "exact within 1 us, else interpolated between the bracketing "
                         "poses when both are within tolerance, else the nearest "
@@ -445,6 +536,13 @@ void runEvaluate(const EvaluateOptions& o) {
                        {"without_pose", association.missing},
                        {"max_offset_s", association.max_offset}};
   j["gt_distance_m"] = o.gt_distance;
+  if (!o.odometry.empty()) {
+    j["backend"] = {{"odometry", o.odometry},
+                    {"odometry_translation_std_m_per_sqrt_m", o.odometry_noise.translation_std},
+                    {"odometry_rotation_std_rad_per_sqrt_m", o.odometry_noise.rotation_std},
+                    {"loop_loss", toString(o.backend.loop_loss)},
+                    {"loss_scale", o.backend.loss_scale}};
+  }
   j["revisit_categories"] = {
       {"lateral_offset_m", o.categories.lateral_offset},
       {"heading_change_deg", o.categories.heading_deg},
@@ -533,6 +631,15 @@ void runEvaluate(const EvaluateOptions& o) {
         }
       }
       c["categories"] = cats;
+    }
+    if (!odometry.empty() && row.protocol == Protocol::kVerified) {
+      LoopTruthConfig truth;
+      truth.distance = o.gt_distance;
+      truth.exclusion_window = e.detector.exclusion_window;
+      c["trajectory"] =
+          optimiseTrajectory(out, odometry, association.poses,
+                             classifyRevisits(association.poses, truth, o.categories),
+                             evaluation.stamps(), o, o.out + "/optimised_" + e.name + ".tum");
     }
     const std::vector<double> total_ms = totalMilliseconds(out, row.protocol);
     const TimingSummary t = summariseTimings(total_ms);
@@ -701,9 +808,9 @@ void runEvaluate(const EvaluateOptions& o) {
   }
   // Per revisit category (found at max F1 / queries with a loop) and the accepted closures'
   // pose errors (verified rows).
-  std::printf("\n%-16s %-5s %9s %9s %9s %9s %8s %6s %6s %7s %7s %6s\n", "config", "verif",
+  std::printf("\n%-16s %-5s %9s %9s %9s %9s %8s %6s %6s %7s %7s %6s %8s %8s\n", "config", "verif",
               "same/same", "other/same", "same/opp", "other/opp", "accepted", ">2m10", ">.5m2",
-              "t50 m", "t95 m", "NEES");
+              "t50 m", "t95 m", "NEES", "ATE odo", "ATE opt");
   for (const auto& c : configs) {
     std::printf("%-16s %-5s", c["name"].get<std::string>().c_str(),
                 c["verification"].get<bool>() ? "on" : "off");
@@ -716,10 +823,15 @@ void runEvaluate(const EvaluateOptions& o) {
     if (c.contains("closure_pose_error")) {
       const auto& pe = c["closure_pose_error"];
       std::printf(
-          " %8zu %6zu %6zu %7.3f %7.3f %6s\n", pe["accepted"].get<std::size_t>(),
+          " %8zu %6zu %6zu %7.3f %7.3f %6s", pe["accepted"].get<std::size_t>(),
           pe["wrong_2m_10deg"].get<std::size_t>(), pe["wrong_05m_2deg"].get<std::size_t>(),
           pe["translation_m"]["p50"].get<double>(), pe["translation_m"]["p95"].get<double>(),
           pe["nees_mean"].is_null() ? "-" : fixed(pe["nees_mean"].get<double>(), 1).c_str());
+      if (c.contains("trajectory")) {
+        std::printf(" %8.3f %8.3f", c["trajectory"]["ate_odometry_m"].get<double>(),
+                    c["trajectory"]["ate_optimised_m"].get<double>());
+      }
+      std::printf("\n");
     } else {
       std::printf("\n");
     }
@@ -751,6 +863,36 @@ void addEvaluateCommand(CLI::App& app) {
                   "bags, kitti for KITTI folders)")
       ->check(CLI::IsMember({"tum", "kitti", "newer-college"}));
   cmd->add_option("--times", o->times, "KITTI ground truth: times file (one stamp per pose)");
+  cmd->add_option("--odometry", o->odometry,
+                  "TUM file of the odometry the scans come with: runs the reference pose-graph "
+                  "backend on each verified configuration's closures and reports the trajectory "
+                  "error before and after (ilc simulate writes odometry_tum.txt)");
+  cmd->add_option("--odometry-noise", o->odometry_noise.translation_std,
+                  "Backend: odometry translation std, metres per sqrt(metre) travelled")
+      ->default_val(o->odometry_noise.translation_std)
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--odometry-rotation-noise", o->odometry_noise.rotation_std,
+                  "Backend: odometry rotation std, radians per sqrt(metre) travelled")
+      ->default_val(o->odometry_noise.rotation_std)
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--loop-loss", o->backend.loop_loss, "Backend: robust loss of the loop edges")
+      ->transform(
+          CLI::CheckedTransformer(std::map<std::string, RobustLoss>{{"cauchy", RobustLoss::kCauchy},
+                                                                    {"huber", RobustLoss::kHuber},
+                                                                    {"none", RobustLoss::kNone}},
+                                  CLI::ignore_case))
+      ->default_str("cauchy");
+  cmd->add_option("--stamp-offset", o->stamp_offset,
+                  "Seconds added to a scan's stamp to get the time of its pose (ground truth and "
+                  "odometry): e.g. half the sweep (0.05 at 10 Hz) for scans stamped at the start "
+                  "of their sweep, as ilc simulate's are; the points of a moving sensor that are "
+                  "not deskewed agree best with the pose in the middle of the sweep")
+      : e.g.half the sweep(0.05 at 10 Hz) for scans stamped at the start
+        "
+        "of their sweep, as ilc simulate's and ouster_ros' are; the points of a moving "
+        "sensor that is not deskewed agree best with the pose in the middle of the sweep")
+      ->default_val(0.0)
+      ->check(CLI::Range(-1.0, 1.0));
   cmd->add_option("--stamp-tolerance", o->stamp_tolerance,
                   "Seconds between a scan's stamp and the ground-truth poses used for it")
       ->default_val(0.05)

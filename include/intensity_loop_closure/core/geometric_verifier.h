@@ -61,6 +61,16 @@ struct VerifierConfig {
   /// identity, 190 and 267 m away, 15 inliers each) have 0.43 and 0.30.
   double min_keypoint_overlap = 0.5;
   double overlap_distance = 1.0;  ///< metres
+  /// The covariance reported with an accepted fit: covariance_scale times the fit's
+  /// sigma^2 (J^T J)^-1, plus min_translation_sd^2 on x, y, z and min_rotation_sd^2 on roll,
+  /// pitch, yaw. The fit alone ignores what is common to all pairs (motion within a sweep,
+  /// keypoint placement on a pixel grid), so it is far too confident for a backend: on the
+  /// simulated drive (seed 1, poses at mid-sweep) the fit alone gives a mean NEES of 220
+  /// (consistent: 6); floors of 0.05 m and 0.3 degrees give 5.6 (0.07 m / 0.3: 3.8; 0.1 m / 0.3:
+  /// 2.7), and the backend's trajectory error 0.166 m.
+  double covariance_scale = 1.0;
+  double min_translation_sd = 0.05;  ///< metres
+  double min_rotation_sd = 0.3;      ///< degrees
   int refine_iterations = 3;      ///< re-fit on the inliers and re-collect them at most this
                                   ///< often, while the MSAC cost (sum of min(e^2, d^2)) falls
   uint32_t seed = 42;             ///< RANSAC sampling is deterministic for a seed
