@@ -40,7 +40,13 @@ float64 icp_fitness
 # unit quaternion): a point p_q in the query frame is p_m = transform * p_q in the match frame.
 geometry_msgs/Transform transform
 # Covariance of that transform, 6x6 row-major over (x, y, z, roll, pitch, yaw), in metres^2,
-# metres*radians and radians^2; estimated from the inlier fit.
+# metres*radians and radians^2. Convention: a perturbation applied on the LEFT, in the match
+# frame: the true transform is (R_true = Exp(d_theta) R, t_true = t + d_t), so the error of an
+# estimate against this measurement is e = (t_est - t, Log(R_est R^T)) and its cost
+# e^T covariance^-1 e (what the reference backend, ilc_backend's PoseGraph, uses). Estimated
+# from the inlier fit, scaled by verifier.covariance_scale and floored by
+# verifier.min_translation_sd / min_rotation_sd so that it is consistent (mean NEES about 6 on
+# the simulated drives, `ilc evaluate`).
 float64[36] covariance
 
 # How the loop was found: extractor ("orb", "brisk", "surf", "learned") and index ("hbst", "bow").

@@ -887,10 +887,6 @@ void addEvaluateCommand(CLI::App& app) {
                   "odometry): e.g. half the sweep (0.05 at 10 Hz) for scans stamped at the start "
                   "of their sweep, as ilc simulate's are; the points of a moving sensor that are "
                   "not deskewed agree best with the pose in the middle of the sweep")
-      : e.g.half the sweep(0.05 at 10 Hz) for scans stamped at the start
-        "
-        "of their sweep, as ilc simulate's and ouster_ros' are; the points of a moving "
-        "sensor that is not deskewed agree best with the pose in the middle of the sweep")
       ->default_val(0.0)
       ->check(CLI::Range(-1.0, 1.0));
   cmd->add_option("--stamp-tolerance", o->stamp_tolerance,

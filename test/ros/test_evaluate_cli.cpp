@@ -91,6 +91,91 @@ TEST(EvaluateCli, ShortSimulatedDriveOrbHbst) {
   std::filesystem::remove_all(out);
 }
 
+/// The figures of a verified row that the trust issue sets goals for, checked against them:
+/// no closure wrong by more than 2 m / 10 degrees, at most 1 % wrong by more than 0.5 m / 2
+/// degrees, a mean NEES within 3-12 (a consistent 6-DoF covariance gives 6), the revisit
+/// categories adding up, and the backend's trajectory no worse than the odometry.
+void expectTrustworthyClosures(const nlohmann::json& verified, const std::string& out) {
+  const nlohmann::json& pe = verified["closure_pose_error"];
+  const auto accepted = pe["accepted"].get<std::size_t>();
+  ASSERT_GT(accepted, 50U);  // the checks below judge real closures
+  EXPECT_EQ(pe["wrong_2m_10deg"].get<std::size_t>(), 0U);
+  EXPECT_LE(static_cast<double>(pe["wrong_05m_2deg"].get<std::size_t>()),
+            0.01 * static_cast<double>(accepted));
+  EXPECT_GE(pe["nees_mean"].get<double>(), 3.0);
+  EXPECT_LE(pe["nees_mean"].get<double>(), 12.0);
+  EXPECT_LE(pe["translation_m"]["p50"].get<double>(), pe["translation_m"]["p95"].get<double>());
+  std::size_t with_loop = 0, found = 0, judged = 0;
+  for (const char* k : {"same_lane_same_direction", "other_lane_same_direction",
+                        "same_lane_opposite_direction", "other_lane_opposite_direction"}) {
+    const nlohmann::json& c = verified["categories"][k];
+    with_loop += c["queries_with_loop"].get<std::size_t>();
+    found += c["found_at_max_f1"].get<std::size_t>();
+    EXPECT_LE(c["found_at_max_f1"].get<std::size_t>(), c["queries_with_loop"].get<std::size_t>());
+    judged += c["closure_pose_error"]["accepted"].get<std::size_t>();
+  }
+  judged +=
+      verified["categories"]["no_revisit"]["closure_pose_error"]["accepted"].get<std::size_t>();
+  EXPECT_EQ(with_loop, verified["queries_with_loop"].get<std::size_t>());
+  // Found at max F1 = the true positives there: recall_at_max_f1 of the whole row.
+  EXPECT_NEAR(static_cast<double>(found) / static_cast<double>(with_loop),
+              verified["recall_at_max_f1"].get<double>(), 1e-9);
+  EXPECT_EQ(judged, accepted);
+  EXPECT_EQ(countLines(out + "/closures.csv"), 1 + accepted);
+  const nlohmann::json& t = verified["trajectory"];
+  EXPECT_LE(t["ate_optimised_m"].get<double>(), t["ate_odometry_m"].get<double>());
+  EXPECT_TRUE(std::filesystem::exists(t["optimised_tum"].get<std::string>()));
+}
+
+TEST(EvaluateCli, ClosuresAreJudgedByTheirPoseAndTheBackendCorrectsTheOdometry) {
+  // The short drive again, its poses taken at mid-sweep (the stamps are the sweeps' starts),
+  // with the simulated odometry for the reference backend.
+  const std::string sim = tempDir("trust_sim"), out = tempDir("trust_out");
+  ASSERT_EQ(run("simulate --route short --seed 1 -q --out " + sim).status, 0);
+  const Result r =
+      run("evaluate " + sim + "/sequence.bag --ground-truth " + sim +
+          "/ground_truth_tum.txt --odometry " + sim +
+          "/odometry_tum.txt --stamp-offset 0.05 --stamp-tolerance 0.1 -q --out " + out);
+  ASSERT_EQ(r.status, 0) << r.out;
+  std::cout << r.out;
+  const nlohmann::json j = readJson(out + "/summary.json");
+  // Every pose between two poses of the file but the last one's (no pose after it).
+  EXPECT_EQ(j["ground_truth"]["interpolated"], 588);
+  EXPECT_EQ(j["ground_truth"]["without_pose"], 0);
+  const nlohmann::json& verified = row(j, "FAST-ORB-HBST", true);
+  // Measured: 390 accepted, 0 / 0 wrong, NEES 3.4, trajectory error 0.346 -> 0.207 m.
+  expectTrustworthyClosures(verified, out);
+  EXPECT_FALSE(row(j, "FAST-ORB-HBST", false).contains("closure_pose_error"));
+  std::ifstream csv(out + "/queries.csv");
+  std::string header;
+  std::getline(csv, header);
+  EXPECT_NE(header.find(",category,lateral_offset_m,heading_change_deg,"), std::string::npos);
+  EXPECT_NE(header.find(",translation_error_m,rotation_error_deg,nees"), std::string::npos);
+  std::filesystem::remove_all(sim);
+  std::filesystem::remove_all(out);
+}
+
+/// The trust issue's goals on the default drive (town, seed 1): as above, and the trajectory
+/// error after optimisation at most a fifth of the odometry's.
+TEST(EvaluateCli, DefaultDriveMeetsTheTrustGoals) {
+  const std::string sim = tempDir("town_sim"), out = tempDir("town_out");
+  ASSERT_EQ(run("simulate -q --out " + sim).status, 0);
+  const Result r =
+      run("evaluate " + sim + "/sequence.bag --ground-truth " + sim +
+          "/ground_truth_tum.txt --odometry " + sim +
+          "/odometry_tum.txt --stamp-offset 0.05 --stamp-tolerance 0.1 -q --out " + out);
+  ASSERT_EQ(r.status, 0) << r.out;
+  std::cout << r.out;
+  const nlohmann::json j = readJson(out + "/summary.json");
+  const nlohmann::json& verified = row(j, "FAST-ORB-HBST", true);
+  // Measured: 473 accepted, 0 wrong, 2 beyond 0.5 m / 2 deg, NEES 5.6, 1.121 -> 0.166 m.
+  expectTrustworthyClosures(verified, out);
+  const nlohmann::json& t = verified["trajectory"];
+  EXPECT_LE(t["ate_optimised_m"].get<double>(), t["ate_odometry_m"].get<double>() / 5.0);
+  std::filesystem::remove_all(sim);
+  std::filesystem::remove_all(out);
+}
+
 TEST(EvaluateCli, KittiFolderUsesTheCalibrationForLidarPoses) {
   ILC_SHARED_DATA_OR_SKIP(data);
   // Scans 0-5 and 15 of KITTI 00; with no exclusion window each of 1-5 has a true loop with
