@@ -50,7 +50,7 @@ find_package(nlohmann_json REQUIRED)
 if(NOT ILC_CORE_ONLY)
   find_package(catkin REQUIRED COMPONENTS
     roscpp nodelet pluginlib rosbag sensor_msgs std_msgs geometry_msgs visualization_msgs
-    image_transport cv_bridge tf2_ros tf2_msgs message_generation)
+    image_transport cv_bridge tf2_ros tf2_msgs nav_msgs message_generation)
   add_message_files(FILES LoopClosure.msg LoopClosureArray.msg StageTiming.msg)
   add_service_files(FILES SaveDatabase.srv ResetSession.srv GetStatus.srv)
   generate_messages(DEPENDENCIES std_msgs geometry_msgs)
@@ -58,7 +58,7 @@ if(NOT ILC_CORE_ONLY)
     INCLUDE_DIRS include
     LIBRARIES ilc_core ilc_backend ilc_io ilc_ros ilc_nodelet
     CATKIN_DEPENDS roscpp nodelet pluginlib sensor_msgs std_msgs geometry_msgs visualization_msgs
-                   image_transport cv_bridge tf2_ros tf2_msgs message_runtime)
+                   image_transport cv_bridge tf2_ros tf2_msgs nav_msgs message_runtime)
   set(ILC_LIB_DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
   set(ILC_BIN_DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 else()
@@ -150,7 +150,7 @@ target_compile_options(ilc_core PRIVATE -fno-math-errno)
 # Ceres. Not a runtime stage of the detector: the nodelet does not link it.
 # --------------------------------------------------------------------------------------------
 find_package(Ceres REQUIRED)
-add_library(ilc_backend src/core/pose_graph.cpp)
+add_library(ilc_backend src/core/pose_graph.cpp src/core/closure_graph.cpp)
 # Ceres stays private (pose_graph.h does not include it); as an imported target its include
 # directories are SYSTEM, so its headers are not held to -Wconversion -Werror.
 target_link_libraries(ilc_backend PUBLIC ilc_core PRIVATE Ceres::ceres)
@@ -230,6 +230,7 @@ set(ILC_CORE_TESTS
   # pose-graph backend (issue 18)
   trajectory_error
   pose_graph
+  closure_graph
 )
 if(ILC_CORE_ONLY)
   find_package(GTest QUIET)
@@ -258,6 +259,7 @@ if(ILC_CORE_ONLY OR CATKIN_ENABLE_TESTING)
     ilc_add_core_test(${name})
   endforeach()
   target_link_libraries(test_pose_graph ilc_backend)
+  target_link_libraries(test_closure_graph ilc_backend)
 endif()
 
 # Google Benchmark programs: benchmark/bench_<name>.cpp (they print figures; they are not tests).
@@ -321,6 +323,10 @@ ilc_target_warnings(ilc_nodelet)
 add_executable(loop_closure_node src/ros/loop_closure_node.cpp)
 target_link_libraries(loop_closure_node ilc_ros)
 ilc_target_warnings(loop_closure_node)
+# The reference pose-graph backend as a node (issue 18): loop_closures + tf -> path, map -> odom.
+add_executable(pose_graph_node src/ros/pose_graph_node.cpp)
+target_link_libraries(pose_graph_node ilc_ros ilc_backend)
+ilc_target_warnings(pose_graph_node)
 
 # Command-line program: `ilc <subcommand>`.
 add_executable(ilc
@@ -420,7 +426,7 @@ if(CATKIN_ENABLE_TESTING)
   foreach(name real_bags revisit malformed persistence rviz)
     add_rostest_gtest(test_${name} test/rostest/${name}.test test/rostest/test_${name}.cpp)
     target_link_libraries(test_${name} ilc_rostest_support)
-    add_dependencies(test_${name} ilc_nodelet loop_closure_node)
+    add_dependencies(test_${name} ilc_nodelet loop_closure_node pose_graph_node)
     ilc_target_warnings(test_${name})
   endforeach()
   add_executable(make_revisit_bags test/rostest/make_revisit_bags.cpp)
@@ -452,7 +458,7 @@ endif()
 install(TARGETS ilc_core ilc_backend ilc_io ilc_ros ilc_nodelet
   ARCHIVE DESTINATION ${ILC_LIB_DESTINATION}
   LIBRARY DESTINATION ${ILC_LIB_DESTINATION})
-install(TARGETS ilc loop_closure_node RUNTIME DESTINATION ${ILC_BIN_DESTINATION})
+install(TARGETS ilc loop_closure_node pose_graph_node RUNTIME DESTINATION ${ILC_BIN_DESTINATION})
 install(FILES nodelet_plugins.xml DESTINATION share/${PROJECT_NAME})
 install(DIRECTORY include/ DESTINATION include)
 install(DIRECTORY launch config DESTINATION share/${PROJECT_NAME})

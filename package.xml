@@ -27,6 +27,7 @@
   <depend>cv_bridge</depend>
   <depend>tf2_ros</depend>
   <depend>tf2_msgs</depend>
+  <depend>nav_msgs</depend>
   <depend>libopencv-dev</depend>
   <depend>eigen</depend>
   <depend>libsqlite3-dev</depend>

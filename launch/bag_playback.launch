@@ -16,6 +16,8 @@
   <arg name="delay" default="2.0" doc="Seconds to wait after advertising, so that the nodelet is subscribed (rosbag play -d)"/>
   <arg name="standalone" default="false" doc="Run the standalone node instead of a nodelet"/>
   <arg name="rviz" default="true" doc="Start rviz with config/loop_closure.rviz"/>
+  <arg name="backend" default="true"
+       doc="Start the reference pose-graph backend (pose_graph_node: path and map -> odom from the closures and the bag's tf in fixed_frame)"/>
 
   <param name="/use_sim_time" value="true"/>
 
@@ -29,6 +31,11 @@
     <arg name="standalone" value="$(arg standalone)"/>
     <arg name="rviz" value="$(arg rviz)"/>
   </include>
+
+  <node if="$(arg backend)" pkg="intensity_loop_closure" type="pose_graph_node" name="pose_graph"
+        output="screen">
+    <param name="odom_frame" value="$(arg fixed_frame)"/>
+  </node>
 
   <node pkg="rosbag" type="play" name="player" output="screen" required="true"
         args="--clock -r $(arg rate) -s $(arg start) -d $(arg delay) $(arg bag)"/>

@@ -83,7 +83,10 @@ if [[ -z "${ILC_MODELS_DIR:-}" || ! -f "$ILC_MODELS_DIR/alike_t/alike_t.onnx" ]]
 fi
 echo "demo: ilc evaluate --sweep paper (5 configurations, verification off and on)"
 rm -rf "$out/evaluation"
+# Poses are taken at mid-sweep (the simulator stamps a sweep at its start); the odometry feeds
+# the reference pose-graph backend, which shows what each configuration's closures do to a map.
 "$ilc" evaluate "$out/drive/sequence.bag" --ground-truth "$out/drive/ground_truth_tum.txt" \
+  --odometry "$out/drive/odometry_tum.txt" --stamp-offset 0.05 --stamp-tolerance 0.1 \
   --sweep paper --train-input "$out/training_drive/sequence.bag" --out "$out/evaluation" \
   >"$out/evaluation.log"
 python3 - "$out/evaluation/summary.json" <<'PY'
@@ -92,13 +95,23 @@ j = json.load(open(sys.argv[1]))
 print(f"\n{j['scans_evaluated']} scans, {j['configurations'][0]['queries_with_loop']} with a true "
       f"loop (within {j['gt_distance_m']:g} m of a scan more than "
       f"{j['configurations'][0]['exclusion_window']} scans earlier)")
-print(f"{'configuration':17s} {'verification':12s} {'max F1':>7s} {'R@100P':>7s} {'ms/scan':>8s}")
+print(f"{'configuration':17s} {'verification':12s} {'max F1':>7s} {'R@100P':>7s} {'ms/scan':>8s} "
+      f"{'closures':>8s} {'wrong':>6s} {'t p50':>6s} {'NEES':>6s} {'ATE odo':>8s} {'ATE opt':>8s}")
 for c in j["configurations"]:
-    print(f"{c['name']:17s} {'on' if c['verification'] else 'off':12s} {c['max_f1']:7.3f} "
-          f"{c['recall_at_100_precision']:7.3f} {c['median_ms_per_scan']:8.1f}")
+    line = (f"{c['name']:17s} {'on' if c['verification'] else 'off':12s} {c['max_f1']:7.3f} "
+            f"{c['recall_at_100_precision']:7.3f} {c['median_ms_per_scan']:8.1f}")
+    if "closure_pose_error" in c:
+        pe, t = c["closure_pose_error"], c.get("trajectory", {})
+        nees = "-" if pe["nees_mean"] is None else f"{pe['nees_mean']:.1f}"
+        line += (f" {pe['accepted']:8d} {pe['wrong_2m_10deg']:6d} {pe['translation_m']['p50']:6.2f}"
+                 f" {nees:>6s} {t.get('ate_odometry_m', float('nan')):8.3f}"
+                 f" {t.get('ate_optimised_m', float('nan')):8.3f}")
+    print(line)
+print("wrong: closures off by more than 2 m or 10 deg; ATE: trajectory error (m) of the odometry "
+      "and after the reference backend")
 PY
 python3 "$ILC_ROOT/scripts/plot_evaluation.py" "$out/evaluation" "$out/plots" >/dev/null
 echo
 echo "demo: evaluation in $out/evaluation (summary.json, queries.csv, pr_curves.csv)"
-echo "demo: plots in $out/plots (pr_curves.png, max_f1.png, timing.png, trajectory.png)"
+echo "demo: plots in $out/plots (pr_curves.png, max_f1.png, timing.png, trajectory.png, optimised.png)"
 echo "demo: finished in $(elapsed)"

@@ -7,7 +7,9 @@ Writes into OUT_DIR (default: the evaluation folder):
   timing.png       median time per stage per configuration (stacked bars, p95 of the total)
   trajectory.png   the trajectory with the loop closures accepted at the max-F1 threshold of
                    one configuration (--trajectory-config, default the best verified one):
-                   true ones green, false ones red, missed loops marked
+                   true ones green, false ones red, missed loops marked by revisit category
+  optimised.png    when the evaluation ran the reference backend (--odometry): ground truth,
+                   odometry and the trajectory optimised with that configuration's closures
 
 Usage: scripts/plot_evaluation.py EVAL_DIR [OUT_DIR] [--trajectory-config NAME]
 """
@@ -24,6 +26,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 STAGES = ["projection", "extraction", "query", "verification", "insertion"]
+CATEGORIES = {
+    "same_lane_same_direction": ("tab:orange", "same lane, same direction"),
+    "other_lane_same_direction": ("tab:purple", "other lane, same direction"),
+    "same_lane_opposite_direction": ("tab:brown", "same lane, opposite direction"),
+    "other_lane_opposite_direction": ("tab:pink", "other lane, opposite direction"),
+}
 
 
 def label(config):
@@ -140,7 +148,7 @@ def plot_trajectory(summary, queries_csv, config, out):
             if accepted:
                 (tp if r["correct"] == "1" else fp).append((q, int(r["match"])))
             elif r["has_loop"] == "1":
-                missed.append(q)
+                missed.append((q, r.get("category", "")))
     fig, ax = plt.subplots(figsize=(7, 7))
     ax.plot(xs, ys, color="0.6", linewidth=1, label="trajectory")
     # A revisit along the same street gives a line of almost no length: the query is also
@@ -154,8 +162,14 @@ def plot_trajectory(summary, queries_csv, config, out):
         if pairs:
             ax.scatter([pos[q][0] for q, _ in pairs], [pos[q][1] for q, _ in pairs], s=10,
                        color=colour, label=f"{name} (query)", zorder=4)
-    if missed:
-        ax.scatter([pos[q][0] for q in missed], [pos[q][1] for q in missed], s=6,
+    for category, (colour, name) in CATEGORIES.items():
+        mine = [q for q, c in missed if c == category]
+        if mine:
+            ax.scatter([pos[q][0] for q in mine], [pos[q][1] for q in mine], s=6, color=colour,
+                       label=f"missed: {name} ({len(mine)})", zorder=3)
+    other = [q for q, c in missed if c not in CATEGORIES]
+    if other:
+        ax.scatter([pos[q][0] for q in other], [pos[q][1] for q in other], s=6,
                    color="tab:orange", label="missed loop", zorder=3)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
@@ -167,6 +181,52 @@ def plot_trajectory(summary, queries_csv, config, out):
     fig.tight_layout()
     fig.savefig(out, dpi=120)
     plt.close(fig)
+
+
+def read_tum(path):
+    xs, ys = [], []
+    with open(path) as f:
+        for line in f:
+            if line.startswith("#") or not line.strip():
+                continue
+            v = line.split()
+            xs.append(float(v[1]))
+            ys.append(float(v[2]))
+    return xs, ys
+
+
+def plot_optimised(summary, queries_csv, out):
+    """Ground truth, odometry and the optimised trajectory of the best verified configuration
+    that ran the backend; False when none did."""
+    rows = [c for c in summary["configurations"] if "trajectory" in c]
+    if not rows or "backend" not in summary:
+        return False
+    best = max(rows, key=lambda c: c["max_f1"])
+    gx, gy = [], []
+    with open(queries_csv, newline="") as f:
+        for r in csv.DictReader(f):
+            if r["config"] == best["name"] and r["verification"] == "on" and r["x"] != "":
+                gx.append(float(r["x"]))
+                gy.append(float(r["y"]))
+    ox, oy = read_tum(summary["backend"]["odometry"])
+    px, py = read_tum(best["trajectory"]["optimised_tum"])
+    t = best["trajectory"]
+    fig, ax = plt.subplots(figsize=(7, 7))
+    ax.plot(gx, gy, color="k", linewidth=1.2, label="ground truth")
+    ax.plot(ox, oy, color="tab:red", linewidth=1, label=f"odometry (ATE {t['ate_odometry_m']:.2f} m)")
+    ax.plot(px, py, color="tab:blue", linewidth=1,
+            label=f"optimised with {t['loop_edges']} closures (ATE {t['ate_optimised_m']:.2f} m)")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(f"Reference backend on {best['name']}'s verified closures\n"
+                 f"({t['loop_edges_downweighted']} of them down-weighted by the robust loss)")
+    ax.title.set_fontsize(9)
+    ax.legend(fontsize=8, loc="best")
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return True
 
 
 def main():
@@ -185,7 +245,11 @@ def main():
     plot_timing(summary, os.path.join(out, "timing.png"))
     plot_trajectory(summary, os.path.join(a.eval_dir, "queries.csv"), a.trajectory_config,
                     os.path.join(out, "trajectory.png"))
-    print(f"plot_evaluation: pr_curves.png, max_f1.png, timing.png, trajectory.png in {out}")
+    names = "pr_curves.png, max_f1.png, timing.png, trajectory.png"
+    if plot_optimised(summary, os.path.join(a.eval_dir, "queries.csv"),
+                      os.path.join(out, "optimised.png")):
+        names += ", optimised.png"
+    print(f"plot_evaluation: {names} in {out}")
 
 
 if __name__ == "__main__":

@@ -8,8 +8,9 @@ packages=(
   build-essential cmake catkin googletest libgtest-dev
   libroscpp-dev libnodeletlib-dev pluginlib-dev libpcl-ros-dev libpcl-conversions-dev
   libcv-bridge-dev libtf2-ros-dev libtf2-msgs-dev libimage-transport-dev librosbag-dev librostest-dev
-  libstd-msgs-dev libsensor-msgs-dev libgeometry-msgs-dev libvisualization-msgs-dev
-  ros-std-msgs ros-geometry-msgs ros-sensor-msgs ros-visualization-msgs ros-message-generation
+  libstd-msgs-dev libsensor-msgs-dev libgeometry-msgs-dev libvisualization-msgs-dev libnav-msgs-dev
+  ros-std-msgs ros-geometry-msgs ros-sensor-msgs ros-visualization-msgs ros-nav-msgs
+  ros-message-generation
   ros-message-runtime
   libopencv-dev libpcl-dev libeigen3-dev
   libnodeletlib-tools rosbash rosout python3-roslaunch python3-rostest python3-rosbag

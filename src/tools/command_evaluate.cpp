@@ -290,7 +290,7 @@ nlohmann::json optimiseTrajectory(const std::vector<QueryOutcome>& outcomes,
           {"solve_ms", summary.solve_ms},
           {"iterations", summary.iterations},
           {"converged", summary.converged},
-          {"optimised_tum", file},
+          {"optimised_tum", std::filesystem::absolute(file).string()},
           {"ate", "RMSE of positions after SE(3) alignment to the ground truth (evo_ape --align)"}};
 }
 
@@ -537,7 +537,7 @@ void runEvaluate(const EvaluateOptions& o) {
                        {"max_offset_s", association.max_offset}};
   j["gt_distance_m"] = o.gt_distance;
   if (!o.odometry.empty()) {
-    j["backend"] = {{"odometry", o.odometry},
+    j["backend"] = {{"odometry", std::filesystem::absolute(o.odometry).string()},
                     {"odometry_translation_std_m_per_sqrt_m", o.odometry_noise.translation_std},
                     {"odometry_rotation_std_rad_per_sqrt_m", o.odometry_noise.rotation_std},
                     {"loop_loss", toString(o.backend.loop_loss)},

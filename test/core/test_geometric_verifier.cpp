@@ -78,8 +78,27 @@ TEST(GeometricVerifier, RecoversAKnownTransformWithHalfTheCorrespondencesWrong) 
     // with 5 cm noise.
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(r.covariance);
     EXPECT_GT(eig.eigenvalues().minCoeff(), 0.0);
-    EXPECT_LT(r.covariance(0, 0), 1e-3);
+    // The reported covariance is the fit's plus the floors (0.05 m, 0.3 degrees by default).
+    const Eigen::Matrix<double, 6, 6> fit = fitCovariance(r.transform, q, m, r.inlier_indices);
+    const double floor_r = std::pow(0.3 * M_PI / 180.0, 2.0);
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_NEAR(r.covariance(k, k), fit(k, k) + 0.0025, 1e-12);
+      EXPECT_NEAR(r.covariance(k + 3, k + 3), fit(k + 3, k + 3) + floor_r, 1e-12);
+    }
+    EXPECT_NEAR(r.covariance(0, 5), fit(0, 5), 1e-12);
+    EXPECT_LT(fit(0, 0), 1e-3);
   }
+  // covariance_scale multiplies the fit's part only.
+  VerifierConfig c;
+  c.covariance_scale = 4.0;
+  c.min_translation_sd = 0.0;
+  c.min_rotation_sd = 0.0;
+  std::vector<Eigen::Vector3d> q, m;
+  makeCorrespondences(pose(1.0, -1.0, 0.05, 0.4), 200, 0.5, 0.05, q, m, 3);
+  const VerificationResult r = GeometricVerifier(c).verify(q, m);
+  ASSERT_TRUE(r.accepted) << r.reason;
+  EXPECT_TRUE(
+      r.covariance.isApprox(4.0 * fitCovariance(r.transform, q, m, r.inlier_indices), 1e-9));
 }
 
 /// Noise comparable to the inlier distance (as with keypoints' 3D points seen from 2 m away):

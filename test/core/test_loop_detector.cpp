@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -282,6 +283,65 @@ TEST_F(LoopDetectorTest, RealKittiRevisitInBothDirectionsAndARealNonLoop) {
     std::printf("non-loop 850 against 88: %d inliers of %d pairs (%s)\n", c.inliers, c.matches,
                 c.reason.c_str());
     EXPECT_FALSE(c.accepted);
+  }
+}
+
+/// Every ordered pair of the real KITTI 00 scans in the shared data (frames 0-5, 15, 52, 88,
+/// 850, 4501: neighbours 0.86 m apart, a revisit, places 9-500 m apart) verified against each
+/// other: whatever is accepted must have the right pose (the trust issue's goal: no closure
+/// wrong by more than 2 m / 10 degrees), and both orders of a pair decide alike. Measured: 20 of
+/// 110 ordered pairs accepted, the worst 0.57 m / 0.69 degrees from the ground truth.
+TEST_F(LoopDetectorTest, NoRealPairIsAcceptedWithAWrongPose) {
+  const std::string data = test::sharedDataDir();
+  const int frames[] = {0, 1, 2, 3, 4, 5, 15, 52, 88, 850, 4501};
+  std::vector<PointBuffer> scans;
+  std::vector<Eigen::Isometry3d> poses;
+  LoopDetectorConfig config = kittiConfig();
+  config.exclusion_window = 0;
+  LoopDetector detector(config);
+  for (const int f : frames) {
+    scans.push_back(f <= 15 ? test::loadKittiScan(f) : kittiRevisitScan(data, f));
+    poses.push_back(kittiLidarPose(data, static_cast<std::size_t>(f)));
+    detector.process(scans.back().view(), static_cast<double>(scans.size()));
+  }
+  const std::size_t n = scans.size();
+  std::vector<std::vector<int>> accepted(n, std::vector<int>(n, -1));
+  std::size_t accepted_pairs = 0, verified_pairs = 0;
+  double worst_t = 0.0, worst_r = 0.0;
+  for (std::size_t q = 0; q < n; ++q) {
+    for (std::size_t m = 0; m < n; ++m) {
+      if (q == m) continue;
+      const DetectionResult r = detector.compare(scans[q].view(), 100.0, m);
+      ASSERT_EQ(r.candidates.size(), 1U);
+      if (r.candidates[0].matches >= config.verifier.min_inliers) ++verified_pairs;
+      accepted[q][m] = r.loop_closures.empty() ? 0 : 1;
+      if (r.loop_closures.empty()) continue;
+      ++accepted_pairs;
+      const Eigen::Isometry3d truth = poses[m].inverse() * poses[q];
+      const double t = translationError(r.loop_closures[0].transform, truth);
+      const double a = rotationErrorDeg(r.loop_closures[0].transform, truth);
+      worst_t = std::max(worst_t, t);
+      worst_r = std::max(worst_r, a);
+      EXPECT_LE(t, 2.0) << "frame " << frames[q] << " against " << frames[m];
+      EXPECT_LE(a, 10.0) << "frame " << frames[q] << " against " << frames[m];
+    }
+  }
+  for (std::size_t q = 0; q < n; ++q) {
+    for (std::size_t m = 0; m < q; ++m) {
+      EXPECT_EQ(accepted[q][m], accepted[m][q]) << frames[q] << " / " << frames[m];
+    }
+  }
+  std::printf(
+      "%zu of %zu ordered pairs accepted (%zu offered at least min_inliers pairs), worst "
+      "pose error %.3f m / %.3f deg\n",
+      accepted_pairs, n * (n - 1), verified_pairs, worst_t, worst_r);
+  // Frames 0-5 lie within 4.3 m of each other: each of 1-5 must be accepted against some
+  // earlier one, as `ilc evaluate` on the KITTI folder requires (so the pose checks above judged
+  // real closures). (4 / 5 itself is rejected both ways: rotation sd 0.65 deg > 0.5.)
+  for (std::size_t k = 1; k < 6; ++k) {
+    int any = 0;
+    for (std::size_t j = 0; j < k; ++j) any += accepted[k][j];
+    EXPECT_GT(any, 0) << "frame " << frames[k];
   }
 }
 

@@ -3,6 +3,10 @@
 // matches image, and the loop markers at the poses looked up in tf at each scan's stamp.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdio>
+
+#include <nav_msgs/Path.h>
 #include <ros/ros.h>
 #include <sensor_msgs/Image.h>
 #include <visualization_msgs/MarkerArray.h>
@@ -36,12 +40,14 @@ TEST(Revisit, LoopClosuresWithTheExpectedIdsAndTransforms) {
   Collector<intensity_loop_closure::LoopClosureArray> results(nh, "/loop_closures");
   Collector<sensor_msgs::Image> matches(nh, "/matches");
   Collector<visualization_msgs::MarkerArray> markers(nh, "/loop_markers");
+  Collector<nav_msgs::Path> paths(nh, "/path");  // the reference backend (pose_graph_node)
   ASSERT_TRUE(waitForSubscriber("/points", "/lc_manager", 60.0));
   ASSERT_TRUE(spinUntil(
       [&] {
         return results.subscriber().getNumPublishers() > 0 &&
                matches.subscriber().getNumPublishers() > 0 &&
-               markers.subscriber().getNumPublishers() > 0;
+               markers.subscriber().getNumPublishers() > 0 &&
+               paths.subscriber().getNumPublishers() > 0;
       },
       30.0));
   const std::string remap = bags.topic + ":=/points";
@@ -112,6 +118,25 @@ TEST(Revisit, LoopClosuresWithTheExpectedIdsAndTransforms) {
   ASSERT_NE(edges, nullptr);
   EXPECT_GT(edges->points.size(), 0U);
   EXPECT_EQ(edges->points.size() % 2, 0U);
+
+  // The backend's corrected trajectory: a pose per keyframe, in map, at the scans' stamps. The
+  // odometry it was given is the ground truth (tf), so the closures may move it only by their
+  // own error: the trust issue's bound for a usable closure, 0.3 m.
+  const auto all_paths = paths.messages();
+  ASSERT_FALSE(all_paths.empty());
+  const nav_msgs::Path& path = *all_paths.back();
+  EXPECT_EQ(path.header.frame_id, "map");
+  ASSERT_EQ(path.poses.size(), n1 + n2);
+  double worst = 0.0;
+  for (std::size_t i = 0; i < path.poses.size(); ++i) {
+    EXPECT_NEAR(path.poses[i].header.stamp.toSec(), truth.stamps[i], 1e-6);
+    const Eigen::Vector3d p(path.poses[i].pose.position.x, path.poses[i].pose.position.y,
+                            path.poses[i].pose.position.z);
+    worst = std::max(worst, (p - truth.poses[i].translation()).norm());
+  }
+  std::printf("revisit: backend path of %zu poses, at most %.3f m from the ground truth\n",
+              path.poses.size(), worst);
+  EXPECT_LT(worst, 0.3);
 
   intensity_loop_closure::GetStatus status;
   ASSERT_TRUE(callService("/get_status", status));
