@@ -7,20 +7,12 @@
 #include <Eigen/Eigenvalues>
 
 #include "intensity_loop_closure/core/geometric_verifier.h"
+#include "test_poses.h"
 
 namespace ilc {
 namespace {
 
-Eigen::Isometry3d pose(double x, double y, double z, double yaw, double pitch = 0.0,
-                       double roll = 0.0) {
-  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.linear() = (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
-                Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
-                Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
-                   .toRotationMatrix();
-  t.translation() = Eigen::Vector3d(x, y, z);
-  return t;
-}
+using test::pose;
 
 double angleDeg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
   return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle() * 180.0 / M_PI;

@@ -7,20 +7,12 @@
 #include <vector>
 
 #include "intensity_loop_closure/core/trajectory_error.h"
+#include "test_poses.h"
 
 namespace ilc {
 namespace {
 
-Eigen::Isometry3d pose(double x, double y, double z, double yaw, double pitch = 0.0,
-                       double roll = 0.0) {
-  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.linear() = (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
-                Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
-                Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
-                   .toRotationMatrix();
-  t.translation() = Eigen::Vector3d(x, y, z);
-  return t;
-}
+using test::pose;
 
 /// A curved 3D drive (a helix with changing heading), 50 poses.
 std::vector<Eigen::Isometry3d> helix() {

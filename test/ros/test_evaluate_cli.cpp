@@ -127,18 +127,25 @@ void expectTrustworthyClosures(const nlohmann::json& verified, const std::string
   EXPECT_TRUE(std::filesystem::exists(t["optimised_tum"].get<std::string>()));
 }
 
-TEST(EvaluateCli, ClosuresAreJudgedByTheirPoseAndTheBackendCorrectsTheOdometry) {
-  // The short drive again, its poses taken at mid-sweep (the stamps are the sweeps' starts),
-  // with the simulated odometry for the reference backend.
-  const std::string sim = tempDir("trust_sim"), out = tempDir("trust_out");
-  ASSERT_EQ(run("simulate --route short --seed 1 -q --out " + sim).status, 0);
+/// `ilc simulate SIM_ARGS`, then `ilc evaluate` of it with the poses at mid-sweep (the stamps
+/// are the sweeps' starts) and the simulated odometry for the reference backend; the summary.
+nlohmann::json simulateAndEvaluateWithBackend(const std::string& sim_args, const std::string& sim,
+                                              const std::string& out) {
+  const Result s = run("simulate " + sim_args + " -q --out " + sim);
+  EXPECT_EQ(s.status, 0) << s.out;
   const Result r =
       run("evaluate " + sim + "/sequence.bag --ground-truth " + sim +
           "/ground_truth_tum.txt --odometry " + sim +
           "/odometry_tum.txt --stamp-offset 0.05 --stamp-tolerance 0.1 -q --out " + out);
-  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_EQ(r.status, 0) << r.out;
   std::cout << r.out;
-  const nlohmann::json j = readJson(out + "/summary.json");
+  return readJson(out + "/summary.json");
+}
+
+TEST(EvaluateCli, ClosuresAreJudgedByTheirPoseAndTheBackendCorrectsTheOdometry) {
+  // The short drive again.
+  const std::string sim = tempDir("trust_sim"), out = tempDir("trust_out");
+  const nlohmann::json j = simulateAndEvaluateWithBackend("--route short --seed 1", sim, out);
   // Every pose between two poses of the file but the last one's (no pose after it).
   EXPECT_EQ(j["ground_truth"]["interpolated"], 588);
   EXPECT_EQ(j["ground_truth"]["without_pose"], 0);
@@ -159,14 +166,7 @@ TEST(EvaluateCli, ClosuresAreJudgedByTheirPoseAndTheBackendCorrectsTheOdometry) 
 /// error after optimisation at most a fifth of the odometry's.
 TEST(EvaluateCli, DefaultDriveMeetsTheTrustGoals) {
   const std::string sim = tempDir("town_sim"), out = tempDir("town_out");
-  ASSERT_EQ(run("simulate -q --out " + sim).status, 0);
-  const Result r =
-      run("evaluate " + sim + "/sequence.bag --ground-truth " + sim +
-          "/ground_truth_tum.txt --odometry " + sim +
-          "/odometry_tum.txt --stamp-offset 0.05 --stamp-tolerance 0.1 -q --out " + out);
-  ASSERT_EQ(r.status, 0) << r.out;
-  std::cout << r.out;
-  const nlohmann::json j = readJson(out + "/summary.json");
+  const nlohmann::json j = simulateAndEvaluateWithBackend("", sim, out);
   const nlohmann::json& verified = row(j, "FAST-ORB-HBST", true);
   // Measured: 473 accepted, 0 wrong, 2 beyond 0.5 m / 2 deg, NEES 5.6, 1.121 -> 0.166 m.
   expectTrustworthyClosures(verified, out);
