@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <memory>
 #include <random>
@@ -176,5 +177,24 @@ BENCHMARK(BM_ProcessWithDatabase)
     ->Unit(benchmark::kMillisecond);
 
 }  // namespace
+
+// The keypoint-overlap check of an accepted fit (geometric_verifier.h): every keypoint of the
+// query against every keypoint of the match, 300 a side (ORB's budget), as the detector runs it
+// once per accepted candidate. Points like a LiDAR's keypoints, 2-40 m around the sensor.
+void BM_KeypointOverlap(benchmark::State& state) {
+  const auto n = static_cast<std::size_t>(state.range(0));
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> az(-M_PI, M_PI), r(2.0, 40.0), h(-1.8, 6.0);
+  std::vector<Eigen::Vector3d> q, m;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double a = az(rng), d = r(rng);
+    q.emplace_back(d * std::cos(a), d * std::sin(a), h(rng));
+    m.push_back(q.back() + Eigen::Vector3d(0.3, -0.2, 0.0));
+  }
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.translation() = Eigen::Vector3d(0.3, -0.2, 0.0);
+  for (auto _ : state) benchmark::DoNotOptimize(keypointOverlap(t, q, m, 1.0));
+}
+BENCHMARK(BM_KeypointOverlap)->Arg(300)->Unit(benchmark::kMicrosecond);
 
 BENCHMARK_MAIN();
