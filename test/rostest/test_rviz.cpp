@@ -4,6 +4,7 @@
 // test's temporary folder). Skipped when rviz, xvfb-run or import are not installed.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -48,7 +49,7 @@ TEST(Rviz, SubscribesAndRendersWhileABagPlays) {
   const RevisitBags bags = writeRevisitBags(dir);
   ChildProcess rviz({"xvfb-run", "-a", "-s", "-screen 0 1280x1024x24", "bash", script},
                     dir + "/rviz.log");
-  for (const char* topic : {"/panorama", "/matches", "/loop_markers"}) {
+  for (const char* topic : {"/panorama", "/matches", "/loop_markers", "/path"}) {
     EXPECT_TRUE(waitForSubscriber(topic, "rviz", 90.0))
         << "rviz did not subscribe to " << topic << "\n"
         << rviz.output();
@@ -74,6 +75,20 @@ TEST(Rviz, SubscribesAndRendersWhileABagPlays) {
   cv::Scalar mean, stddev;
   cv::meanStdDev(img, mean, stddev);
   EXPECT_GT(stddev[0] + stddev[1] + stddev[2], 30.0);
+  // The backend's path is drawn in the 3D view (the upper right of the window): pixels of its
+  // colour (config/loop_closure.rviz: RGB 0 230 0), which no marker of session 1 or loop edge
+  // comes near (session 1 is blue, loop edges red).
+  const cv::Mat view = img(cv::Rect(img.cols * 2 / 7, img.rows / 16, img.cols * 5 / 7 - 10,
+                                    img.rows * 7 / 16));
+  int drawn = 0;  // green well above red and blue: the line, also where it is blended
+  for (int r = 0; r < view.rows; ++r) {
+    for (int c = 0; c < view.cols; ++c) {
+      const cv::Vec3b& p = view.at<cv::Vec3b>(r, c);  // BGR
+      if (p[1] >= 120 && p[1] - std::max(p[0], p[2]) >= 80) ++drawn;
+    }
+  }
+  std::printf("rviz screenshot: %d pixels of the path's colour\n", drawn);
+  EXPECT_GT(drawn, 20);
   std::printf("rviz screenshot: %s\n", shot.c_str());
 }
 
