@@ -38,7 +38,7 @@ verification: true        # false: the paper's pure retrieval (best candidate, u
 
 matcher:                  # query-candidate descriptor pairs for verification
   ratio: 0.95             # Lowe's ratio test (1 = off)
-  max_hamming: 64         # bits, binary descriptors
+  max_hamming: 64         # bits per 256 bits of a binary descriptor (BRISK's 512: twice)
   max_l2: 0.7             # float descriptors
   mutual: false           # keep only mutual nearest neighbours
   directions: both        # both: mutual, ratio test both ways | either | query (one direction);

@@ -110,7 +110,6 @@ std::vector<EvaluationEntry> paperSweep(const LoopDetectorConfig& base,
       if (from > 0 && to > 0 && from != to) {
         e.detector.hbst.match_distance = e.detector.hbst.match_distance *
                                          static_cast<uint32_t>(to) / static_cast<uint32_t>(from);
-        e.detector.matcher.max_hamming = e.detector.matcher.max_hamming * to / from;
       }
     }
     if (row.extractor == ExtractorType::kLearned && !learned_model.empty()) {

@@ -452,7 +452,8 @@ std::vector<std::pair<int, int>> LoopDetector::matchDescriptors(const cv::Mat& q
   const cv::Mat b = candidate.isContinuous() ? candidate : candidate.clone();
   if (a.type() == CV_8UC1) {
     const auto bytes = static_cast<std::size_t>(a.cols);
-    const double max_d = config.max_hamming;
+    // max_hamming is per 256 bits (ORB's length): longer descriptors get proportionally more.
+    const double max_d = config.max_hamming * static_cast<double>(8 * bytes) / 256.0;
     if (bytes == 32) {
       return matchWith(
           a.rows, b.rows,

@@ -46,7 +46,8 @@ TEST(PaperSweep, FiveConfigurationsInThePapersOrder) {
   // Bits scale with the descriptor: BRISK has 512, ORB 256.
   EXPECT_EQ(sweep[0].detector.hbst.match_distance, base.hbst.match_distance);
   EXPECT_EQ(sweep[1].detector.hbst.match_distance, 2 * base.hbst.match_distance);
-  EXPECT_EQ(sweep[1].detector.matcher.max_hamming, 2 * base.matcher.max_hamming);
+  // The matcher's threshold is per 256 bits: it follows BRISK's length by itself.
+  EXPECT_EQ(sweep[1].detector.matcher.max_hamming, base.matcher.max_hamming);
   EXPECT_EQ(sweep[4].detector.matcher.max_hamming, base.matcher.max_hamming);
   EXPECT_EQ(binaryDescriptorBits(ExtractorType::kBrisk), 512);
   EXPECT_EQ(binaryDescriptorBits(ExtractorType::kSurf), 0);

@@ -688,6 +688,27 @@ TEST(LoopDetectorMatcher, PairsNearestNeighboursWithinTheDistanceThatPassTheRati
   EXPECT_EQ(pairs[1], std::make_pair(1, 1));
 }
 
+/// The Hamming threshold follows the descriptor's length: max_hamming is per 256 bits, so
+/// 512-bit descriptors (BRISK) may differ in twice as many bits.
+TEST(LoopDetectorMatcher, TheHammingThresholdIsPer256Bits) {
+  cv::Mat a = cv::Mat::zeros(2, 64, CV_8UC1);
+  cv::Mat b = cv::Mat::zeros(2, 64, CV_8UC1);
+  b.row(0).colRange(0, 12).setTo(0xFF);  // 96 bits from a0: within 64 x 512 / 256 = 128
+  a.row(1).setTo(0xFF);
+  b.row(1).setTo(0xFF);
+  b.row(1).colRange(0, 17).setTo(0x00);  // 136 bits from a1: beyond 128
+  MatcherConfig config;
+  config.ratio = 1.0;
+  config.directions = MatchDirections::kQuery;
+  const auto pairs = LoopDetector::matchDescriptors(a, b, config);
+  ASSERT_EQ(pairs.size(), 1U);
+  EXPECT_EQ(pairs[0], std::make_pair(0, 0));
+  // With 256-bit descriptors the same 96 bits are beyond 64.
+  const auto short_pairs =
+      LoopDetector::matchDescriptors(a.colRange(0, 32).clone(), b.colRange(0, 32).clone(), config);
+  EXPECT_TRUE(short_pairs.empty());
+}
+
 // ---- crash safety ---------------------------------------------------------------------------
 
 /// The child of the crash test: runs the detector over the sequence in ILC_CRASH_CHILD_DIR and

@@ -41,7 +41,7 @@ int binaryDescriptorBits(ExtractorType type);
 /// FAST-ORB-BoW, learned-BoW (the paper's SuperPoint-DBoW2) and FAST-SURF-BoW, each @p base
 /// with the extractor and index replaced. An extractor keeps @p base's feature settings when
 /// @p base uses that extractor, else it gets the paper's preset (Table I), and the Hamming
-/// thresholds (hbst.match_distance, matcher.max_hamming, in bits) are scaled by the ratio of
+/// threshold of HBST (hbst.match_distance, in bits) is scaled by the ratio of
 /// the descriptor lengths (BRISK's 512 bits against ORB's 256: twice). @p learned_model is the
 /// learned extractor's ONNX file. The BoW entries' vocabulary_path is left empty for the caller
 /// to fill (see vocabularyKey()).

@@ -55,7 +55,8 @@ struct MatcherConfig {
   /// (test_loop_detector): 0.95 with max_hamming 64 and no mutual check gives 18-89 inliers and
   /// recovers every pose within 0.16 m; 0.85 with a mutual check loses the 2-3 m cases.
   double ratio = 0.95;
-  /// Binary descriptors: at most this many differing bits (ORB 256 bits, BRISK 512 bits).
+  /// Binary descriptors: at most this many differing bits per 256 bits of descriptor (ORB's
+  /// length), so the threshold follows the descriptor's length: BRISK's 512 bits get twice it.
   int max_hamming = 64;
   /// Float descriptors: at most this Euclidean distance (SURF and learned descriptors are unit
   /// length, so distances lie in 0..2).
