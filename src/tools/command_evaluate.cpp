@@ -226,10 +226,6 @@ JudgedClosures judgeClosures(const std::vector<QueryOutcome>& outcomes,
   return j;
 }
 
-/// The reference backend on one configuration's closures: a node per evaluated scan at its
-/// odometry pose, odometry edges between consecutive scans, a loop edge per accepted closure,
-/// one full solve; the absolute trajectory errors (evo's APE with SE(3) alignment) of the
-/// odometry and of the optimised trajectory against the ground truth.
 /// A pose graph of @p odometry: a node per scan, odometry edges between consecutive ones.
 PoseGraph odometryGraph(const std::vector<Eigen::Isometry3d>& odometry, const EvaluateOptions& o) {
   PoseGraph graph(o.backend);
@@ -243,6 +239,10 @@ PoseGraph odometryGraph(const std::vector<Eigen::Isometry3d>& odometry, const Ev
   return graph;
 }
 
+/// The reference backend on one configuration's closures: a node per evaluated scan at its
+/// odometry pose, odometry edges between consecutive scans, a loop edge per accepted closure,
+/// one full solve; the absolute trajectory errors (evo's APE with SE(3) alignment) of the
+/// odometry and of the optimised trajectory against the ground truth.
 nlohmann::json optimiseTrajectory(const std::vector<QueryOutcome>& outcomes,
                                   const std::vector<Eigen::Isometry3d>& odometry,
                                   const std::vector<std::optional<Eigen::Isometry3d>>& truth,
@@ -262,7 +262,8 @@ nlohmann::json optimiseTrajectory(const std::vector<QueryOutcome>& outcomes,
   const PoseGraphSummary summary = graph.optimiseAll();
   // The reference the detector is measured against: the same backend given the true relative
   // pose of every query with a true loop (to its nearest earlier scan), with the mean
-  // covariance of the detector's closures. What no detector can beat on this drive.
+  // covariance of the detector's closures: one exact closure per revisit. (Several closures per
+  // scan, as the detector gives, can come out slightly better.)
   PoseGraph oracle = odometryGraph(odometry, o);
   if (closures > 0) typical /= static_cast<double>(closures);
   if (closures == 0) typical = Eigen::Matrix<double, 6, 6>::Identity() * 0.01;
