@@ -41,6 +41,17 @@ class PoseGraphNode {
 
  private:
   void onClosures(const intensity_loop_closure::LoopClosureArray& msg) {
+    // Bad input is counted and reported; the node keeps what it has and goes on.
+    try {
+      handle(msg);
+    } catch (const std::exception& e) {
+      ++failed_;
+      ROS_ERROR_THROTTLE(5.0, "pose_graph: scan %lu left out: %s (%zu so far)",
+                         static_cast<unsigned long>(msg.query_id), e.what(), failed_);
+    }
+  }
+
+  void handle(const intensity_loop_closure::LoopClosureArray& msg) {
     if (msg.inserted) {
       try {
         const geometry_msgs::TransformStamped t = buffer_.lookupTransform(
@@ -116,6 +127,7 @@ class PoseGraphNode {
   double tf_timeout_ = 0.2;
   bool publish_tf_ = true;
   std::size_t no_pose_ = 0;
+  std::size_t failed_ = 0;
 };
 
 }  // namespace
