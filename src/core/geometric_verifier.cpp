@@ -1,6 +1,7 @@
 #include "intensity_loop_closure/core/geometric_verifier.h"
 
 #include "intensity_loop_closure/core/config_problems.h"
+#include "intensity_loop_closure/core/evaluation.h"
 
 #include <algorithm>
 #include <cmath>
@@ -216,14 +217,7 @@ InlierGeometry inlierGeometry(const std::vector<Eigen::Vector3d>& points,
   cov /= n;
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov, Eigen::EigenvaluesOnly);
   g.line_spread = std::sqrt(std::max(eig.eigenvalues()(1), 0.0));  // ascending order
-  std::sort(heights.begin(), heights.end());
-  const auto at = [&](double q) {
-    const double pos = q * (n - 1.0);
-    const auto lo = static_cast<std::size_t>(std::floor(pos));
-    const std::size_t hi = std::min(lo + 1, heights.size() - 1);
-    return heights[lo] + (pos - static_cast<double>(lo)) * (heights[hi] - heights[lo]);
-  };
-  g.height_spread = at(0.9) - at(0.1);
+  g.height_spread = quantile(heights, 0.9) - quantile(heights, 0.1);
   return g;
 }
 

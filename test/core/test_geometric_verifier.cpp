@@ -161,8 +161,7 @@ TEST(GeometricVerifier, RejectsAFitThatDoesNotDetermineTheRotation) {
   EXPECT_TRUE(firm.accepted) << firm.reason;
   EXPECT_LT(angleDeg(firm.transform, truth), 0.5);
   std::printf("rotation sd: bunched inliers %.2f deg (error %.2f deg), spread %.3f deg\n",
-              rotationStdDevDeg(loose.covariance), angleDeg(loose.transform, truth),
-              rotationStdDevDeg(firm.covariance));
+              loose.rotation_sd, angleDeg(loose.transform, truth), firm.rotation_sd);
   // Without the limit the bunched inliers are still caught: they hardly leave a line (second
   // principal spread 0.8 m / sqrt(12) = 0.23 m); without both checks the fit is accepted.
   c.max_rotation_sd = 0.0;

@@ -139,7 +139,7 @@ TEST_F(LoopDetectorTest, RecoversTheDisplacementOfARealScanSeenFromAnotherPose) 
         "view (%.1f, %.1f) m, yaw %.0f deg: %d inliers, error %.3f m / %.2f deg, "
         "rotation sd %.3f deg\n",
         c.x, c.y, c.yaw, lc.inliers, translationError(lc.transform, truth),
-        rotationErrorDeg(lc.transform, truth), rotationStdDevDeg(lc.covariance));
+        rotationErrorDeg(lc.transform, truth), lc.rotation_sd);
   }
   EXPECT_EQ(detector.size(), 1U);  // compare() never inserts
 }

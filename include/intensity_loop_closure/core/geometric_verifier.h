@@ -28,7 +28,7 @@ struct VerifierConfig {
   /// 0.5 left 3 closures wrong by more than 2 m / 10 degrees among 477 (repeated buildings 36 m
   /// away, 19-24 inliers, 0.41-0.48 degrees) and 0.4 none among 456 (max F1 0.574); with the
   /// keypoint overlap check below, 0.5 leaves none among 473 (max F1 0.595). The fits of real
-  /// KITTI views 1-3 m away have up to 0.19.
+  /// KITTI views 1-3 m away have up to 0.27 (test_loop_detector prints them).
   double max_rotation_sd = 0.5;
   /// Degenerate inlier sets (each 0 = off; every measure is taken in both scans' frames and the
   /// worse one decides, so that (A, B) and (B, A) get the same decision):
@@ -71,9 +71,9 @@ struct VerifierConfig {
   double covariance_scale = 1.0;
   double min_translation_sd = 0.05;  ///< metres
   double min_rotation_sd = 0.3;      ///< degrees
-  int refine_iterations = 3;      ///< re-fit on the inliers and re-collect them at most this
-                                  ///< often, while the MSAC cost (sum of min(e^2, d^2)) falls
-  uint32_t seed = 42;             ///< RANSAC sampling is deterministic for a seed
+  int refine_iterations = 3;         ///< re-fit on the inliers and re-collect them at most this
+                                     ///< often, while the MSAC cost (sum of min(e^2, d^2)) falls
+  uint32_t seed = 42;                ///< RANSAC sampling is deterministic for a seed
 
   /// @brief Problems naming the parameter, its value and the allowed range; empty when valid.
   std::vector<std::string> validate() const;
@@ -84,7 +84,7 @@ struct InlierGeometry {
   double near_fraction = 0.0;     ///< of the inliers within VerifierConfig::near_range
   double azimuth_span_deg = 0.0;  ///< 360 minus the largest azimuth gap between inliers
   double line_spread = 0.0;       ///< metres, second principal standard deviation
-  double height_spread = 0.0;     ///< metres, 90th minus 10th percentile of z
+  double height_spread = 0.0;     ///< metres, 90th minus 10th percentile of z (quantile())
 };
 
 /// @brief The shape of the points @p indices of @p points in their sensor frame (the worse
