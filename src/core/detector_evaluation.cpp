@@ -260,17 +260,9 @@ void DetectorEvaluation::processPanorama(const Panorama& panorama, double stamp,
       o.inliers = best->inliers;
     }
     if (entries_[k].detector.verification) {
-      for (const LoopClosure& c : r.loop_closures) {
-        AcceptedClosure a;
-        a.match = scanOf(c.match_id);
-        a.score = c.score;
-        a.inliers = c.inliers;
-        a.transform = c.transform;
-        a.covariance = c.covariance;
-        a.rotation_sd = c.rotation_sd;
-        a.geometry = c.geometry;
-        a.keypoint_overlap = c.keypoint_overlap;
-        o.closures.push_back(a);
+      for (LoopClosure& c : r.loop_closures) {
+        const std::size_t match = scanOf(c.match_id);
+        o.closures.push_back({match, std::move(c)});
       }
     }
     outcomes_[k].push_back(o);

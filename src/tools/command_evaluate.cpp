@@ -154,6 +154,8 @@ struct RowResult {
   std::vector<QueryRecord> records;
   std::map<double, PrCurve> curves;  ///< per gt distance
   std::map<double, PrSummary> summaries;
+  LoopTruthConfig truth;              ///< at --gt-distance, with the entry's window
+  std::vector<RevisitInfo> revisits;  ///< per scan, by that truth
 };
 
 nlohmann::json summaryJson(const PrSummary& s, const PrCurve& c) {
@@ -209,17 +211,27 @@ struct JudgedClosures {
   std::size_t without_ground_truth = 0;
 };
 
+/// The pose error of closure @p c of scan @p query against P_match^-1 P_query; nullopt when
+/// either scan has no ground-truth pose.
+std::optional<ClosurePoseError> judgeClosure(
+    std::size_t query, const AcceptedClosure& c,
+    const std::vector<std::optional<Eigen::Isometry3d>>& poses) {
+  if (!poses.at(query) || !poses.at(c.match)) return std::nullopt;
+  const Eigen::Isometry3d truth = poses[c.match]->inverse() * *poses[query];
+  return closurePoseError(c.closure.transform, truth, c.closure.covariance);
+}
+
 JudgedClosures judgeClosures(const std::vector<QueryOutcome>& outcomes,
                              const std::vector<std::optional<Eigen::Isometry3d>>& poses) {
   JudgedClosures j;
   for (const QueryOutcome& o : outcomes) {
     for (const AcceptedClosure& c : o.closures) {
-      if (!poses.at(o.query) || !poses.at(c.match)) {
+      const std::optional<ClosurePoseError> e = judgeClosure(o.query, c, poses);
+      if (!e) {
         ++j.without_ground_truth;
         continue;
       }
-      const Eigen::Isometry3d truth = poses[c.match]->inverse() * *poses[o.query];
-      j.errors.push_back(closurePoseError(c.transform, truth, c.covariance));
+      j.errors.push_back(*e);
       j.queries.push_back(o.query);
     }
   }
@@ -254,8 +266,8 @@ nlohmann::json optimiseTrajectory(const std::vector<QueryOutcome>& outcomes,
   std::size_t closures = 0;
   for (const QueryOutcome& q : outcomes) {
     for (const AcceptedClosure& c : q.closures) {
-      graph.addLoopEdge(c.match, q.query, c.transform, c.covariance);
-      typical += c.covariance;
+      graph.addLoopEdge(c.match, q.query, c.closure.transform, c.closure.covariance);
+      typical += c.closure.covariance;
       ++closures;
     }
   }
@@ -513,6 +525,9 @@ void runEvaluate(const EvaluateOptions& o) {
       results[r].curves[d] = computePrCurve(results[r].records, positions, truth);
       results[r].summaries[d] = summarisePrCurve(results[r].curves[d]);
     }
+    results[r].truth.distance = o.gt_distance;
+    results[r].truth.exclusion_window = e.detector.exclusion_window;
+    results[r].revisits = classifyRevisits(association.poses, results[r].truth, o.categories);
   }
 
   // summary.json
@@ -591,11 +606,8 @@ void runEvaluate(const EvaluateOptions& o) {
     // Per revisit category: the queries with a loop of each, and those found at the
     // configuration's own max-F1 threshold.
     {
-      LoopTruthConfig truth;
-      truth.distance = o.gt_distance;
-      truth.exclusion_window = e.detector.exclusion_window;
-      const std::vector<RevisitInfo> revisits =
-          classifyRevisits(association.poses, truth, o.categories);
+      const LoopTruthConfig& truth = results[r].truth;
+      const std::vector<RevisitInfo>& revisits = results[r].revisits;
       const double threshold = results[r].summaries[o.gt_distance].threshold_at_max_f1;
       const bool any_found = results[r].summaries[o.gt_distance].max_f1 > 0.0;
       nlohmann::json cats = nlohmann::json::object();
@@ -634,12 +646,8 @@ void runEvaluate(const EvaluateOptions& o) {
       c["categories"] = cats;
     }
     if (!odometry.empty() && row.protocol == Protocol::kVerified) {
-      LoopTruthConfig truth;
-      truth.distance = o.gt_distance;
-      truth.exclusion_window = e.detector.exclusion_window;
       c["trajectory"] =
-          optimiseTrajectory(out, odometry, association.poses,
-                             classifyRevisits(association.poses, truth, o.categories),
+          optimiseTrajectory(out, odometry, association.poses, results[r].revisits,
                              evaluation.stamps(), o, o.out + "/optimised_" + e.name + ".tum");
     }
     const std::vector<double> total_ms = totalMilliseconds(out, row.protocol);
@@ -679,14 +687,11 @@ void runEvaluate(const EvaluateOptions& o) {
          "heading_change_deg,has_candidate,match,score,correct,retrieval_score,inliers,candidates,"
          "keypoints,total_ms,closures,translation_error_m,rotation_error_deg,nees\n";
     q << std::setprecision(10);
-    LoopTruthConfig truth;
-    truth.distance = o.gt_distance;
     for (std::size_t r = 0; r < rows.size(); ++r) {
       const EvaluationEntry& e = evaluation.entry(rows[r].entry);
-      truth.exclusion_window = e.detector.exclusion_window;
+      const LoopTruthConfig& truth = results[r].truth;
       const LoopTruth lt = computeLoopTruth(positions, truth);
-      const std::vector<RevisitInfo> revisits =
-          classifyRevisits(association.poses, truth, o.categories);
+      const std::vector<RevisitInfo>& revisits = results[r].revisits;
       const std::vector<QueryOutcome>& out = evaluation.outcomes(rows[r].entry);
       const std::vector<double> total_ms = totalMilliseconds(out, rows[r].protocol);
       for (std::size_t i = 0; i < out.size(); ++i) {
@@ -717,15 +722,14 @@ void runEvaluate(const EvaluateOptions& o) {
         q << ',' << out[i].retrieval_score << ',' << out[i].inliers << ',' << out[i].candidates
           << ',' << out[i].keypoints << ',' << total_ms[i];
         // The best accepted closure's pose error (verified rows; the record's candidate).
-        const bool judged = rows[r].protocol == Protocol::kVerified && !out[i].closures.empty() &&
-                            association.poses[i] && association.poses[out[i].closures[0].match];
-        q << ',' << (rows[r].protocol == Protocol::kVerified ? out[i].closures.size() : 0) << ',';
-        if (judged) {
-          const AcceptedClosure& best = out[i].closures[0];
-          const Eigen::Isometry3d gt =
-              association.poses[best.match]->inverse() * *association.poses[i];
-          const ClosurePoseError pe = closurePoseError(best.transform, gt, best.covariance);
-          q << pe.translation_m << ',' << pe.rotation_deg << ',' << pe.nees;
+        const bool verified = rows[r].protocol == Protocol::kVerified;
+        const std::optional<ClosurePoseError> pe =
+            verified && !out[i].closures.empty()
+                ? judgeClosure(i, out[i].closures[0], association.poses)
+                : std::nullopt;
+        q << ',' << (verified ? out[i].closures.size() : 0) << ',';
+        if (pe) {
+          q << pe->translation_m << ',' << pe->rotation_deg << ',' << pe->nees;
         } else {
           q << ",,";
         }
@@ -744,31 +748,26 @@ void runEvaluate(const EvaluateOptions& o) {
     for (std::size_t r = 0; r < rows.size(); ++r) {
       if (rows[r].protocol != Protocol::kVerified) continue;
       const EvaluationEntry& e = evaluation.entry(rows[r].entry);
-      LoopTruthConfig truth;
-      truth.distance = o.gt_distance;
-      truth.exclusion_window = e.detector.exclusion_window;
-      const std::vector<RevisitInfo> revisits =
-          classifyRevisits(association.poses, truth, o.categories);
+      const LoopTruthConfig& truth = results[r].truth;
+      const std::vector<RevisitInfo>& revisits = results[r].revisits;
       for (const QueryOutcome& q : evaluation.outcomes(rows[r].entry)) {
         for (const AcceptedClosure& c : q.closures) {
           f << e.name << ',' << q.query << ',' << c.match << ','
             << toString(revisits[q.query].category) << ','
-            << (isTrueLoop(positions, q.query, c.match, truth) ? 1 : 0) << ',' << c.inliers << ','
-            << c.score << ',';
-          if (association.poses[q.query] && association.poses[c.match]) {
-            const Eigen::Isometry3d gt =
-                association.poses[c.match]->inverse() * *association.poses[q.query];
-            const ClosurePoseError pe = closurePoseError(c.transform, gt, c.covariance);
-            f << pe.translation_m << ',' << pe.rotation_deg << ',' << pe.nees;
+            << (isTrueLoop(positions, q.query, c.match, truth) ? 1 : 0) << ',' << c.closure.inliers
+            << ',' << c.closure.score << ',';
+          if (const auto pe = judgeClosure(q.query, c, association.poses)) {
+            f << pe->translation_m << ',' << pe->rotation_deg << ',' << pe->nees;
           } else {
             f << ",,";
           }
-          const Eigen::Vector3d t = c.transform.translation();
-          const Eigen::Vector3d rpy = c.transform.linear().eulerAngles(2, 1, 0).reverse();
-          f << ',' << c.rotation_sd << ',' << c.geometry.near_fraction << ','
-            << c.geometry.azimuth_span_deg << ',' << c.geometry.line_spread << ','
-            << c.geometry.height_spread << ',' << c.keypoint_overlap << ',' << t.x() << ',' << t.y()
-            << ',' << t.z() << ',' << rpy.x() << ',' << rpy.y() << ',' << rpy.z() << '\n';
+          const Eigen::Vector3d t = c.closure.transform.translation();
+          const Eigen::Vector3d rpy = c.closure.transform.linear().eulerAngles(2, 1, 0).reverse();
+          f << ',' << c.closure.rotation_sd << ',' << c.closure.geometry.near_fraction << ','
+            << c.closure.geometry.azimuth_span_deg << ',' << c.closure.geometry.line_spread << ','
+            << c.closure.geometry.height_spread << ',' << c.closure.keypoint_overlap << ',' << t.x()
+            << ',' << t.y() << ',' << t.z() << ',' << rpy.x() << ',' << rpy.y() << ',' << rpy.z()
+            << '\n';
         }
       }
     }

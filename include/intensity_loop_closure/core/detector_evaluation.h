@@ -61,16 +61,8 @@ std::string toString(Protocol protocol);
 
 /// @brief One closure verification accepted, as the detector hands it to a backend.
 struct AcceptedClosure {
-  std::size_t match = 0;  ///< scan index of the matched keyframe
-  double score = 0.0;     ///< retrieval score, 0..1
-  int inliers = 0;
-  /// Pose of the query sensor frame in the match sensor frame (LoopClosure::transform).
-  Eigen::Isometry3d transform = Eigen::Isometry3d::Identity();
-  /// Over (x, y, z, roll, pitch, yaw), metres and radians (LoopClosure::covariance).
-  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Identity();
-  double rotation_sd = 0.0;       ///< degrees (LoopClosure::rotation_sd)
-  InlierGeometry geometry;        ///< LoopClosure::geometry
-  double keypoint_overlap = 0.0;  ///< LoopClosure::keypoint_overlap
+  std::size_t match = 0;  ///< scan index of the matched keyframe (closure.match_id is its id)
+  LoopClosure closure;    ///< as the detector returned it
 };
 
 /// @brief What one query produced in one configuration.
