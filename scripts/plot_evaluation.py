@@ -119,6 +119,19 @@ def plot_timing(summary, out):
     plt.close(fig)
 
 
+def finish_map(fig, ax, title, out):
+    """A top view in metres with equal axes, its title and legend, written to @p out."""
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title)
+    ax.title.set_fontsize(9)
+    ax.legend(fontsize=8, loc="best")
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+
+
 def plot_trajectory(summary, queries_csv, config, out):
     by = {(c["name"], c["verification"]): c for c in summary["configurations"]}
     if config is None:
@@ -171,16 +184,9 @@ def plot_trajectory(summary, queries_csv, config, out):
     if other:
         ax.scatter([pos[q][0] for q in other], [pos[q][1] for q in other], s=6,
                    color="tab:orange", label="missed loop", zorder=3)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_title(f"{key[0]} ({'verified' if key[1] else 'retrieval'}) at its max-F1 threshold "
-                 f"{threshold:g}: {len(tp)} true, {len(fp)} false, {len(missed)} missed")
-    ax.title.set_fontsize(9)
-    ax.legend(fontsize=8, loc="best")
-    fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
+    finish_map(fig, ax, f"{key[0]} ({'verified' if key[1] else 'retrieval'}) at its max-F1 "
+               f"threshold {threshold:g}: {len(tp)} true, {len(fp)} false, {len(missed)} missed",
+               out)
 
 
 def read_tum(path):
@@ -216,16 +222,8 @@ def plot_optimised(summary, queries_csv, out):
     ax.plot(ox, oy, color="tab:red", linewidth=1, label=f"odometry (ATE {t['ate_odometry_m']:.2f} m)")
     ax.plot(px, py, color="tab:blue", linewidth=1,
             label=f"optimised with {t['loop_edges']} closures (ATE {t['ate_optimised_m']:.2f} m)")
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_title(f"Reference backend on {best['name']}'s verified closures\n"
-                 f"({t['loop_edges_downweighted']} of them down-weighted by the robust loss)")
-    ax.title.set_fontsize(9)
-    ax.legend(fontsize=8, loc="best")
-    fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
+    finish_map(fig, ax, f"Reference backend on {best['name']}'s verified closures\n"
+               f"({t['loop_edges_downweighted']} of them down-weighted by the robust loss)", out)
     return True
 
 
