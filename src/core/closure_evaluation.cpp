@@ -49,29 +49,20 @@ std::vector<std::string> RevisitCategoryConfig::validate() const {
 std::vector<RevisitInfo> classifyRevisits(
     const std::vector<std::optional<Eigen::Isometry3d>>& poses, const LoopTruthConfig& truth,
     const RevisitCategoryConfig& config) {
-  throwIfProblems(truth.validate(), "ground-truth loop");
   throwIfProblems(config.validate(), "revisit category");
-  const std::size_t n = poses.size();
-  const auto window = static_cast<std::size_t>(truth.exclusion_window);
-  std::vector<RevisitInfo> out(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!poses[i]) continue;
+  ScanPositions positions;
+  for (const auto& p : poses)
+    positions.push_back(p ? std::optional<Eigen::Vector3d>(p->translation()) : std::nullopt);
+  // The nearest earlier scan of computeLoopTruth(), which also validates @p truth.
+  const LoopTruth loops = computeLoopTruth(positions, truth);
+  std::vector<RevisitInfo> out(poses.size());
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    if (!loops.has_loop[i]) continue;
+    const std::size_t nearest = *loops.nearest[i];
     const Eigen::Vector3d p = poses[i]->translation();
-    double best = std::numeric_limits<double>::infinity();
-    std::size_t nearest = 0;
-    // Exhaustive, as computeLoopTruth(): the same nearest scan by the same rule.
-    for (std::size_t j = 0; j + window < i; ++j) {
-      if (!poses[j]) continue;
-      const double d = (p - poses[j]->translation()).norm();
-      if (d < best) {
-        best = d;
-        nearest = j;
-      }
-    }
-    if (!(best <= truth.distance)) continue;
     RevisitInfo& r = out[i];
     r.nearest = nearest;
-    r.distance = best;
+    r.distance = loops.nearest_distance[i];
     const Eigen::Isometry3d& q = *poses[nearest];
     r.lateral_offset = std::abs((q.linear().transpose() * (p - q.translation())).y());
     double dh = std::abs(headingOf(*poses[i]) - headingOf(q));

@@ -35,13 +35,19 @@ LoopTruth computeLoopTruth(const ScanPositions& positions, const LoopTruthConfig
   LoopTruth truth;
   truth.has_loop.assign(n, false);
   truth.nearest_distance.assign(n, std::numeric_limits<double>::infinity());
+  truth.nearest.assign(n, std::nullopt);
   for (std::size_t i = 0; i < n; ++i) {
     if (!positions[i]) continue;
     ++truth.scans_with_position;
     double nearest = std::numeric_limits<double>::infinity();
     // Exhaustive: a few thousand scans take milliseconds, and no spatial index can be wrong.
     for (std::size_t j = 0; j + window < i; ++j) {
-      if (positions[j]) nearest = std::min(nearest, (*positions[i] - *positions[j]).norm());
+      if (!positions[j]) continue;
+      const double d = (*positions[i] - *positions[j]).norm();
+      if (d < nearest) {
+        nearest = d;
+        truth.nearest[i] = j;
+      }
     }
     truth.nearest_distance[i] = nearest;
     if (nearest <= config.distance) {

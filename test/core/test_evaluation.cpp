@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <vector>
 
 #include "intensity_loop_closure/core/evaluation.h"
@@ -49,7 +50,9 @@ TEST(LoopTruth, ExclusionWindowDisregardsTheRecentScans) {
   EXPECT_FALSE(isTrueLoop(p, 4, 2, c));
   EXPECT_FALSE(isTrueLoop(p, 1, 3, c));  // a later scan is never a loop
   EXPECT_EQ(t.nearest_distance[4], 0.0);
+  EXPECT_EQ(t.nearest[4], std::optional<std::size_t>(0));  // the first of equals
   EXPECT_EQ(t.nearest_distance[2], std::numeric_limits<double>::infinity());
+  EXPECT_FALSE(t.nearest[2].has_value());
   c.exclusion_window = 0;  // j < i: every earlier scan
   EXPECT_EQ(computeLoopTruth(p, c).queries_with_loop, 4U);
   EXPECT_TRUE(isTrueLoop(p, 1, 0, c));

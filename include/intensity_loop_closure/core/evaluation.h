@@ -39,6 +39,7 @@ struct LoopTruth {
   std::vector<bool> has_loop;            ///< per scan
   std::vector<double> nearest_distance;  ///< per scan: metres to the nearest scan outside the
                                          ///< window (infinity when there is none or no position)
+  std::vector<std::optional<std::size_t>> nearest;  ///< per scan: that scan (the first of equals)
   std::size_t scans_with_position = 0;
   std::size_t queries_with_loop = 0;
 };
