@@ -7,11 +7,19 @@
 #include <Eigen/LU>
 
 #include "intensity_loop_closure/core/config_problems.h"
+#include "intensity_loop_closure/core/enum_names.h"
 
 namespace ilc {
 namespace {
 
 constexpr double kDegPerRad = 180.0 / M_PI;
+
+constexpr EnumName<RevisitCategory> kCategoryNames[] = {
+    {"none", RevisitCategory::kNone},
+    {"same_lane_same_direction", RevisitCategory::kSameLaneSameDirection},
+    {"other_lane_same_direction", RevisitCategory::kOtherLaneSameDirection},
+    {"same_lane_opposite_direction", RevisitCategory::kSameLaneOppositeDirection},
+    {"other_lane_opposite_direction", RevisitCategory::kOtherLaneOppositeDirection}};
 
 /// Heading of a pose: the angle of its x axis projected on the ground plane (world z up).
 double headingOf(const Eigen::Isometry3d& pose) {
@@ -21,21 +29,7 @@ double headingOf(const Eigen::Isometry3d& pose) {
 
 }  // namespace
 
-std::string toString(RevisitCategory category) {
-  switch (category) {
-    case RevisitCategory::kSameLaneSameDirection:
-      return "same_lane_same_direction";
-    case RevisitCategory::kOtherLaneSameDirection:
-      return "other_lane_same_direction";
-    case RevisitCategory::kSameLaneOppositeDirection:
-      return "same_lane_opposite_direction";
-    case RevisitCategory::kOtherLaneOppositeDirection:
-      return "other_lane_opposite_direction";
-    case RevisitCategory::kNone:
-      break;
-  }
-  return "none";
-}
+std::string toString(RevisitCategory category) { return enumName(category, kCategoryNames); }
 
 std::vector<std::string> RevisitCategoryConfig::validate() const {
   std::vector<std::string> problems;
