@@ -267,8 +267,10 @@ TEST_F(LoopDetectorTest, RealKittiRevisitInBothDirectionsAndARealNonLoop) {
     found.push_back(lc.transform);
   }
   const Eigen::Isometry3d round_trip = found[0] * found[1];
-  EXPECT_LT(round_trip.translation().norm(), 0.05);
-  EXPECT_LT(Eigen::AngleAxisd(round_trip.linear()).angle() * 180.0 / M_PI, 0.2);
+  // The symmetric verifier (same pairs, side-independent order) gives exact inverses up to
+  // rounding: measured 4e-15 m / 2e-15 deg.
+  EXPECT_LT(round_trip.translation().norm(), 1e-6);
+  EXPECT_LT(Eigen::AngleAxisd(round_trip.linear()).angle() * 180.0 / M_PI, 1e-6);
 
   LoopDetector detector(config);
   detector.process(kittiRevisitScan(data, 88).view(), 0.0);
