@@ -261,6 +261,7 @@ set(ILC_CORE_TESTS
   geometric_verifier
   keyframe_store
   loop_detector
+  database_full
   # evaluation (issue 9)
   ground_truth
   evaluation

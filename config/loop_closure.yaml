@@ -79,3 +79,9 @@ icp:                      # optional GICP refinement (PCL) of accepted candidate
 database_dir: ""          # "" = in memory; a folder = persistent, crash-safe database
 read_only: false          # true: localise against a saved database without inserting
 snapshot_interval: 500    # keyframes between index snapshots (0 = only on shutdown)
+# When a keyframe cannot be written (disk full, read-only, I/O error) it is still queried and
+# indexed, and held in memory until the database takes writes again (retried after 1, 2, 4, ...
+# s of scan time, up to database_retry_max_interval); beyond memory_fallback_keyframes held,
+# scans are queried only. About 15 kB each with ORB (300 keypoints), more with ICP clouds.
+memory_fallback_keyframes: 12000
+database_retry_max_interval: 60.0  # s

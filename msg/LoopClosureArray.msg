@@ -8,8 +8,16 @@ std_msgs/Header header
 # Keyframe id given to the scan (0-based, unique across sessions) and its session id (1-based).
 uint64 query_id
 uint32 query_session
-# True when the scan was stored as a keyframe (false in read-only mode).
+# True when the scan was kept as a keyframe, indexed for later scans (false in read-only mode,
+# and when the database does not take writes and memory_fallback_keyframes are held already).
 bool inserted
+# True when the keyframe was written to the database; false without a database (database_dir
+# ""), in read-only mode, and while it is held in memory because the database does not take
+# writes (disk full, read-only file system, I/O error). Held keyframes are written, in order,
+# when it does again; until then the closures of every scan are published as usual.
+bool persisted
+# Keyframes held in memory now because the database does not take writes (count; 0 normally).
+uint32 unpersisted_keyframes
 # Keypoints extracted from the scan's panorama (count).
 uint32 keypoints
 # Candidates retrieved from the index (count, before verification).

@@ -61,6 +61,14 @@ std::vector<std::string> LoopDetectorConfig::validate() const {
     add(describeProblem("snapshot_interval", std::to_string(snapshot_interval),
                         "0 (only on shutdown) or more keyframes"));
   }
+  if (memory_fallback_keyframes < 0) {
+    add(describeProblem("memory_fallback_keyframes", std::to_string(memory_fallback_keyframes),
+                        "0 (hold none) or more keyframes"));
+  }
+  if (!(database_retry_max_interval >= 1.0)) {
+    add(describeProblem("database_retry_max_interval", formatDouble(database_retry_max_interval),
+                        "1 s or more"));
+  }
   if (read_only && database_dir.empty()) {
     add(describeProblem("read_only", "true", "false without a database_dir (nothing to read)"));
   }

@@ -72,8 +72,8 @@ struct LoopDetector::Index {
   std::vector<uint8_t> serialise() const { return hbst ? hbst->serialise() : bow->toBytes(); }
 };
 
-LoopDetector::LoopDetector(LoopDetectorConfig config, DetectorLog log)
-    : config_(std::move(config)), log_(std::move(log)) {
+LoopDetector::LoopDetector(LoopDetectorConfig config, DetectorLog log, DetectorLog warn)
+    : config_(std::move(config)), log_(std::move(log)), warn_(std::move(warn)) {
   throwIfProblems(config_.validate(), "loop detector");
   extractor_ = createFeatureExtractor(config_.features);
   // Validated here so that a bad projection fails at start-up, not on the first scan.
@@ -104,9 +104,23 @@ LoopDetector::LoopDetector(LoopDetectorConfig config, DetectorLog log)
 LoopDetector::~LoopDetector() {
   try {
     waitForSnapshot();
+    if (!held_.empty() && !persistHeld()) {
+      warn("shutting down with " + std::to_string(held_.size()) + " keyframes (" + heldRange() +
+           ") not written: " + last_persist_error_ + "; the database holds the " +
+           std::to_string(held_.front().id) +
+           " keyframes written before them, its index snapshot covers " +
+           std::to_string(snapshot_keyframes_));
+      return;
+    }
     saveSnapshot();
   } catch (const std::exception& e) {
-    log(std::string("could not write the index snapshot on shutdown: ") + e.what());
+    warn(std::string("could not write the index snapshot on shutdown: ") + e.what());
+  }
+  if (dropped_keyframes_ > 0) {
+    warn(std::to_string(dropped_keyframes_) +
+         " scans were queried but not kept as keyframes: the memory fallback was full "
+         "(memory_fallback_keyframes " +
+         std::to_string(config_.memory_fallback_keyframes) + ")");
   }
 }
 
@@ -139,6 +153,14 @@ void LoopDetector::log(const std::string& line) const {
   if (log_) log_(line);
 }
 
+void LoopDetector::warn(const std::string& line) const {
+  if (warn_) {
+    warn_(line);
+  } else {
+    log(line);
+  }
+}
+
 void LoopDetector::openDatabase() {
   const KeyframeStore::Mode mode =
       config_.read_only ? KeyframeStore::Mode::kReadOnly : KeyframeStore::Mode::kReadWrite;
@@ -157,7 +179,17 @@ void LoopDetector::openDatabase() {
   if (config_.read_only) {
     session_ = 0;
   } else {
-    session_ = store_->startSession();
+    try {
+      session_ = store_->startSession();
+    } catch (const StoreError& e) {
+      // A robot restarted on a full disk still closes loops: the session is recorded with its
+      // first keyframe that can be written (KeyframeStore::add starts it then, with this id).
+      const std::vector<SessionSummary> sessions = store_->sessions();
+      session_ = sessions.empty() ? 1 : sessions.back().id + 1;
+      warn("database '" + config_.database_dir + "' cannot record session " +
+           std::to_string(session_) + " (" + e.what() +
+           "): keyframes are held in memory until it takes writes");
+    }
   }
   session_start_ = keyframes_.size();
 }
@@ -213,7 +245,16 @@ void LoopDetector::loadIndex() {
         std::to_string(keyframes_.size() - covered) + " stored after it");
   }
   snapshot_keyframes_ = rebuild_reason.empty() ? covered : 0;
-  if (!rebuild_reason.empty() && !config_.read_only && !keyframes_.empty()) saveSnapshot();
+  if (!rebuild_reason.empty() && !config_.read_only && !keyframes_.empty()) {
+    try {
+      saveSnapshot();
+    } catch (const StoreError& e) {
+      // A full disk must not stop the detector from starting: the index is in memory, and the
+      // next snapshot (or the next start) writes it.
+      warn(std::string("could not write the rebuilt index snapshot: ") + e.what());
+    }
+  }
+  next_snapshot_at_ = keyframes_.size() + static_cast<uint64_t>(config_.snapshot_interval);
 }
 
 void LoopDetector::addToIndex(const StoredKeyframe& keyframe) {
@@ -237,21 +278,42 @@ void LoopDetector::waitForSnapshot() {
   if (!snapshot_job_.valid()) return;
   try {
     snapshot_job_.get();
+    snapshot_keyframes_ = snapshot_job_keyframes_;
+    snapshot_backoff_ = 1;
   } catch (const std::exception& e) {
-    snapshot_keyframes_ = 0;  // the file on disk is the previous one (written atomically)
-    log(std::string("could not write the index snapshot: ") + e.what());
+    // The file on disk is the previous one (written atomically). The next periodic attempt
+    // waits 2, 4, ... up to 32 snapshot intervals, so a full disk does not make every scan
+    // serialise the index again.
+    snapshot_backoff_ = std::min(2 * snapshot_backoff_, 32);
+    next_snapshot_at_ = keyframes_.size() + static_cast<uint64_t>(snapshot_backoff_) *
+                                                static_cast<uint64_t>(config_.snapshot_interval);
+    warn(std::string("could not write the index snapshot: ") + e.what() + "; next attempt after " +
+         std::to_string(next_snapshot_at_) + " keyframes");
+  }
+}
+
+void LoopDetector::pollSnapshot() {
+  if (snapshot_job_.valid() &&
+      snapshot_job_.wait_for(std::chrono::seconds(0)) == std::future_status::ready) {
+    waitForSnapshot();
   }
 }
 
 void LoopDetector::saveSnapshot() {
   if (!store_ || config_.read_only) return;
   waitForSnapshot();
+  if (!held_.empty() && !persistHeld()) {
+    throw StoreError(std::to_string(held_.size()) + " keyframes (" + heldRange() +
+                     ") are held in memory because the database does not take writes (" +
+                     last_persist_error_ + "); the index snapshot is not written");
+  }
   if (snapshot_keyframes_ == keyframes_.size() &&
       pathExists(config_.database_dir + "/" + kSnapshotFile)) {
     return;
   }
   saveIndexSnapshot(config_.database_dir + "/" + kSnapshotFile, snapshotPayload());
   snapshot_keyframes_ = keyframes_.size();
+  next_snapshot_at_ = keyframes_.size() + static_cast<uint64_t>(config_.snapshot_interval);
 }
 
 void LoopDetector::startBackgroundSnapshot() {
@@ -260,13 +322,100 @@ void LoopDetector::startBackgroundSnapshot() {
   // for a large tree) run on another thread, so process() does not stall on the disk.
   auto payload = std::make_shared<std::vector<uint8_t>>(snapshotPayload());
   const std::string path = config_.database_dir + "/" + kSnapshotFile;
-  snapshot_keyframes_ = keyframes_.size();
+  snapshot_job_keyframes_ = keyframes_.size();
+  next_snapshot_at_ = keyframes_.size() + static_cast<uint64_t>(config_.snapshot_interval);
   snapshot_job_ =
       std::async(std::launch::async, [payload, path]() { saveIndexSnapshot(path, *payload); });
 }
 
+std::string LoopDetector::heldRange() const {
+  if (held_.empty()) return "none";
+  return "ids " + std::to_string(held_.front().id) + ".." + std::to_string(held_.back().id);
+}
+
+bool LoopDetector::persist(Keyframe& keyframe, double stamp) {
+  const uint64_t expected = keyframe.id;
+  uint64_t id = 0;
+  try {
+    id = store_->add(keyframe);
+  } catch (const StoreError& e) {
+    ++persist_failures_;
+    last_persist_error_ = e.what();
+    failed_at_ = stamp;
+    const double max_interval = config_.database_retry_max_interval;
+    const bool first = retry_interval_ == 0.0;
+    const double previous = retry_interval_;
+    retry_interval_ = first ? 1.0 : std::min(2.0 * retry_interval_, max_interval);
+    retry_at_ = stamp + retry_interval_;
+    // One line when the database first fails, then one per attempt while the interval grows
+    // and one per attempt at the longest interval: at most one a minute by default.
+    if (first || retry_interval_ > previous || retry_interval_ >= max_interval) {
+      std::ostringstream line;
+      line << e.what() << ". "
+           << std::min(held_.size() + (first ? 1 : 0),
+                       static_cast<std::size_t>(config_.memory_fallback_keyframes))
+           << " keyframes held in memory (at most " << config_.memory_fallback_keyframes
+           << "), loop closure goes on; " << persist_failures_
+           << " failed writes so far, next attempt in " << retry_interval_ << " s";
+      warn(line.str());
+    }
+    return false;
+  }
+  if (id != expected) {
+    throw std::logic_error("database '" + config_.database_dir + "' gave id " + std::to_string(id) +
+                           " to keyframe " + std::to_string(expected));
+  }
+  return true;
+}
+
+bool LoopDetector::persistHeld() { return persistHeld(failed_at_); }
+
+bool LoopDetector::persistHeld(double stamp) {
+  if (!store_ || config_.read_only) return true;
+  const std::size_t before = held_.size();
+  const uint64_t first = before > 0 ? held_.front().id : 0;
+  while (!held_.empty()) {
+    if (!persist(held_.front(), stamp)) return false;
+    held_.pop_front();
+  }
+  if (before > 0) {
+    log("database '" + config_.database_dir + "' takes writes again: wrote the " +
+        std::to_string(before) + " keyframes held in memory (ids " + std::to_string(first) + ".." +
+        std::to_string(first + before - 1) + ")");
+  }
+  retry_interval_ = 0.0;
+  fallback_full_logged_ = false;
+  return true;
+}
+
+void LoopDetector::holdOrDrop(Keyframe keyframe, StoredKeyframe& stored, DetectionResult& result) {
+  if (held_.size() >= static_cast<std::size_t>(config_.memory_fallback_keyframes)) {
+    ++dropped_keyframes_;
+    if (!fallback_full_logged_) {
+      fallback_full_logged_ = true;
+      warn("memory fallback full: " + std::to_string(held_.size()) +
+           " keyframes held (memory_fallback_keyframes); later scans are queried but not kept "
+           "until database '" +
+           config_.database_dir + "' takes writes again");
+    }
+    return;
+  }
+  // The held copy owns its descriptors: the caller gets result.features and may change them.
+  keyframe.features.descriptors = keyframe.features.descriptors.clone();
+  held_.push_back(std::move(keyframe));
+  addToIndex(stored);
+  keyframes_.push_back(std::move(stored));
+  result.inserted = true;
+}
+
 uint32_t LoopDetector::startSession() {
   if (config_.read_only) return session_;
+  if (!held_.empty() && !persistHeld()) {
+    throw StoreError("cannot start a session: " + std::to_string(held_.size()) +
+                     " keyframes of session " + std::to_string(session_) +
+                     " are held in memory because the database does not take writes (" +
+                     last_persist_error_ + ")");
+  }
   session_ = store_ ? store_->startSession() : session_ + 1;
   session_start_ = keyframes_.size();
   return session_;
@@ -278,6 +427,10 @@ DetectorStatus LoopDetector::status() const {
   s.session = session_;
   s.index_entries = index_->entries();
   s.snapshot_keyframes = snapshot_keyframes_;
+  s.unpersisted_keyframes = held_.size();
+  s.dropped_keyframes = dropped_keyframes_;
+  s.persist_failures = persist_failures_;
+  s.last_persist_error = last_persist_error_;
   return s;
 }
 
@@ -523,25 +676,34 @@ DetectionResult LoopDetector::processWithCloud(Features features, std::vector<cv
     stored.cloud = std::move(cloud);
     if (store_) {
       Keyframe k;
+      k.id = result.keyframe_id;
       k.stamp = stamp;
       k.pose = pose;
       k.features = result.features;
       k.cloud = stored.cloud;
-      const uint64_t id = store_->add(k);  // committed before anything is reported
-      if (id != result.keyframe_id) {
-        throw StoreError("database '" + config_.database_dir + "' gave id " + std::to_string(id) +
-                         " to keyframe " + std::to_string(result.keyframe_id));
+      // Held keyframes go first (ids in order); a stamp before the last failure (a bag played
+      // again, a clock reset) retries at once.
+      if (!held_.empty() && (stamp >= retry_at_ || stamp < failed_at_)) persistHeld(stamp);
+      if (held_.empty() && persist(k, stamp)) {  // committed before anything is reported
+        addToIndex(stored);
+        keyframes_.push_back(std::move(stored));
+        result.inserted = true;
+        result.persisted = true;
+      } else {
+        holdOrDrop(std::move(k), stored, result);
       }
-    }
-    addToIndex(stored);
-    keyframes_.push_back(std::move(stored));
-    result.inserted = true;
-    if (store_ && config_.snapshot_interval > 0 &&
-        keyframes_.size() - snapshot_keyframes_ >=
-            static_cast<uint64_t>(config_.snapshot_interval)) {
-      startBackgroundSnapshot();
+      pollSnapshot();
+      if (config_.snapshot_interval > 0 && held_.empty() &&
+          keyframes_.size() >= next_snapshot_at_) {
+        startBackgroundSnapshot();
+      }
+    } else {
+      addToIndex(stored);
+      keyframes_.push_back(std::move(stored));
+      result.inserted = true;
     }
   }
+  result.unpersisted_keyframes = held_.size();
   result.timings.insertion_ms = msSince(t);
   result.timings.total_ms = result.timings.extraction_ms + result.timings.query_ms +
                             result.timings.verification_ms + result.timings.insertion_ms;

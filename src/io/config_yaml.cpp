@@ -433,6 +433,8 @@ DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::str
       in.read("database_dir", d.database_dir);
       in.read("read_only", d.read_only);
       in.read("snapshot_interval", d.snapshot_interval);
+      in.read("memory_fallback_keyframes", d.memory_fallback_keyframes);
+      in.read("database_retry_max_interval", d.database_retry_max_interval);
     });
     const std::vector<std::string> problems = d.validate();
     if (!problems.empty()) {

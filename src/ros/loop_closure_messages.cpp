@@ -66,6 +66,8 @@ intensity_loop_closure::LoopClosureArray toLoopClosureArrayMsg(const DetectionRe
   a.query_id = r.keyframe_id;
   a.query_session = r.session;
   a.inserted = r.inserted;
+  a.persisted = r.persisted;
+  a.unpersisted_keyframes = static_cast<uint32_t>(r.unpersisted_keyframes);
   a.keypoints = static_cast<uint32_t>(r.keypoints);
   a.candidates = static_cast<uint32_t>(r.candidates.size());
   a.latency_ms = latency_ms;

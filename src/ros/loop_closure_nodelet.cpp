@@ -2,6 +2,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cstdio>
 #include <map>
 #include <mutex>
 #include <optional>
@@ -156,8 +157,25 @@ LoopClosureNodelet::Impl::Impl(const std::string& name, ros::NodeHandle nh, ros:
                TimingWindow(static_cast<std::size_t>(settings_.options.status_window))) {
   const NodeletOptions& o = settings_.options;
   const LoopDetectorConfig& dc = settings_.detector.detector;
+  // The detector throttles its own warnings (one per write attempt under a growing back-off).
+  // Its last lines come from its destructor, after ros::shutdown() has shut rosconsole down:
+  // those go to stderr directly, so that "N keyframes not written" is never lost.
   detector_ = std::make_unique<LoopDetector>(
-      dc, [this](const std::string& line) { NODELET_INFO("%s", line.c_str()); });
+      dc,
+      [this](const std::string& line) {
+        if (ros::isShuttingDown()) {
+          std::fprintf(stderr, "[ INFO] %s: %s\n", name_.c_str(), line.c_str());
+        } else {
+          NODELET_INFO("%s", line.c_str());
+        }
+      },
+      [this](const std::string& line) {
+        if (ros::isShuttingDown()) {
+          std::fprintf(stderr, "[ WARN] %s: %s\n", name_.c_str(), line.c_str());
+        } else {
+          NODELET_WARN("%s", line.c_str());
+        }
+      });
   extractor_name_ = detector_->extractorName();
   index_name_ = toString(dc.index);
   detector_status_ = detector_->status();
@@ -481,6 +499,10 @@ bool LoopClosureNodelet::Impl::onStatus(intensity_loop_closure::GetStatus::Reque
   res.session = detector_status_.session;
   res.index_entries = detector_status_.index_entries;
   res.snapshot_keyframes = detector_status_.snapshot_keyframes;
+  res.unpersisted_keyframes = detector_status_.unpersisted_keyframes;
+  res.dropped_keyframes = detector_status_.dropped_keyframes;
+  res.persist_failures = detector_status_.persist_failures;
+  res.last_persist_error = detector_status_.last_persist_error;
   res.timing_samples = static_cast<uint32_t>(timings_.front().size());
   for (std::size_t i = 0; i < kStageCount; ++i) {
     intensity_loop_closure::StageTiming t;

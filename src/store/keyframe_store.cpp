@@ -314,7 +314,15 @@ uint64_t KeyframeStore::add(Keyframe& keyframe) {
   } else {
     s.bindBlob(7, cloud);
   }
-  s.step();  // autocommit: one transaction, durable when step() returns
+  try {
+    s.step();  // autocommit: one transaction, durable when step() returns
+  } catch (const StoreError& e) {
+    // SQLite rolls a failed autocommit statement back; after an I/O error it may leave the
+    // transaction open, and the next add() must not run inside it.
+    if (sqlite3_get_autocommit(db_) == 0) sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+    throw StoreError(what() + ": keyframe " + std::to_string(keyframe.id) +
+                     " was not stored: " + e.what());
+  }
   return next_id_++;
 }
 

@@ -25,6 +25,8 @@ TEST(LoopClosureMessages, ArrayCarriesEveryField) {
   r.keyframe_id = 42;
   r.session = 2;
   r.inserted = true;
+  r.persisted = false;  // held in memory: the database did not take it
+  r.unpersisted_keyframes = 3;
   r.keypoints = 280;
   r.candidates.resize(5);
   LoopClosure c;
@@ -54,6 +56,8 @@ TEST(LoopClosureMessages, ArrayCarriesEveryField) {
   EXPECT_EQ(a.query_id, 42U);
   EXPECT_EQ(a.query_session, 2U);
   EXPECT_TRUE(a.inserted);
+  EXPECT_FALSE(a.persisted);
+  EXPECT_EQ(a.unpersisted_keyframes, 3U);
   EXPECT_EQ(a.keypoints, 280U);
   EXPECT_EQ(a.candidates, 5U);
   EXPECT_DOUBLE_EQ(a.latency_ms, 12.5);

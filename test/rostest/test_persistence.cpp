@@ -111,6 +111,107 @@ TEST(Persistence, SaveThenRestartFindsLoopsAgainstThePreviousSession) {
   }
 }
 
+/// @p argv under a limit on the size of the files it writes (SIGXFSZ ignored, so that a write
+/// past the limit fails with EFBIG like one on a full disk fails with ENOSPC).
+std::vector<std::string> withFileSizeLimit(std::uintmax_t bytes, std::vector<std::string> argv) {
+  std::vector<std::string> out = {
+      "/bin/sh", "-c", "trap '' XFSZ; exec prlimit --fsize=" + std::to_string(bytes) + " -- \"$@\"",
+      "sh"};
+  out.insert(out.end(), argv.begin(), argv.end());
+  return out;
+}
+
+TEST(Persistence, AFullDiskDoesNotSwitchLoopClosureOff) {
+  ASSERT_TRUE(onPath("prlimit")) << "prlimit (util-linux) is needed to fill the disk";
+  const ScopedTempDir tmp("full");
+  const std::string& dir = tmp.path();
+  const std::string db = dir + "/db", db_clean = dir + "/db_clean";
+  const RevisitBags bags = writeRevisitBags(dir);
+  const std::size_t n1 = bags.first.stamps.size(), n2 = bags.second.stamps.size();
+  const std::vector<std::string> params = {"queue_policy:=process_all", "exclusion_window:=20"};
+  const std::string remap = bags.topic + ":=/points";
+  ros::NodeHandle nh;
+  auto withDatabase = [&](const std::string& d) {
+    std::vector<std::string> p = params;
+    p.push_back("database_dir:=" + d);
+    return nodeCommand(kNode, p);
+  };
+  {  // Session 1 on a disk with room.
+    ChildProcess node(withDatabase(db), dir + "/run1.log");
+    ASSERT_TRUE(waitForSubscriber("/points", kNode, 60.0)) << node.output();
+    ASSERT_TRUE(playBag(bags.first.path, {remap}));
+    ASSERT_TRUE(spinUntil([&] { return status().processed == n1; }, 60.0)) << node.output();
+    node.stop();
+    ASSERT_EQ(node.exitCode(), 0) << node.output();
+  }
+  std::filesystem::copy(db, db_clean, std::filesystem::copy_options::recursive);
+  // Session 2, once on the copy with room (the reference), once with the disk full after half
+  // of what session 1 wrote: the write-ahead log takes about n1 / 2 keyframes, then no more.
+  const std::uintmax_t limit = std::filesystem::file_size(db + "/keyframes.sqlite") / 2;
+  std::vector<intensity_loop_closure::LoopClosureArrayConstPtr> reference, full;
+  intensity_loop_closure::GetStatus::Response during;
+  std::string full_log;
+  for (const bool limited : {false, true}) {
+    const std::vector<std::string> command =
+        limited ? withFileSizeLimit(limit, withDatabase(db)) : withDatabase(db_clean);
+    ChildProcess node(command, dir + (limited ? "/full.log" : "/clean.log"));
+    Collector<intensity_loop_closure::LoopClosureArray> results(nh, "/loop_closures");
+    ASSERT_TRUE(waitForSubscriber("/points", kNode, 60.0)) << node.output();
+    ASSERT_TRUE(spinUntil([&] { return results.subscriber().getNumPublishers() > 0; }, 30.0));
+    ASSERT_TRUE(playBag(bags.second.path, {remap}));
+    ASSERT_TRUE(spinUntil([&] { return results.size() >= n2; }, 60.0)) << node.output();
+    if (limited) during = status();
+    node.stop();
+    EXPECT_EQ(node.exitCode(), 0) << node.output();
+    (limited ? full : reference) = results.messages();
+    if (limited) full_log = node.output();
+  }
+  // The case reached the fallback: writes failed and keyframes were held.
+  ASSERT_GT(during.persist_failures, 0U) << full_log;
+  ASSERT_GT(during.unpersisted_keyframes, 0U);
+  EXPECT_EQ(during.dropped_keyframes, 0U);
+  EXPECT_EQ(during.errors, 0U) << "a full disk is not a processing error";
+  EXPECT_EQ(during.keyframes, n1 + n2);
+  EXPECT_FALSE(during.last_persist_error.empty());
+  // Every scan published, with the closures of the run with room.
+  ASSERT_EQ(full.size(), n2);
+  ASSERT_EQ(reference.size(), n2);
+  std::size_t persisted = 0, held = 0, closures = 0;
+  for (std::size_t i = 0; i < n2; ++i) {
+    const auto& a = *full[i];
+    const auto& b = *reference[i];
+    EXPECT_TRUE(a.inserted);
+    EXPECT_TRUE(b.persisted);
+    if (a.persisted) {
+      ++persisted;
+      EXPECT_EQ(held, 0U) << "keyframes are written in order: none after the first held one";
+    } else {
+      ++held;
+      EXPECT_EQ(a.unpersisted_keyframes, held);
+    }
+    EXPECT_EQ(a.query_id, b.query_id);
+    ASSERT_EQ(a.closures.size(), b.closures.size()) << "scan " << i;
+    for (std::size_t k = 0; k < a.closures.size(); ++k) {
+      EXPECT_EQ(a.closures[k].match_id, b.closures[k].match_id) << "scan " << i;
+      EXPECT_EQ(a.closures[k].inliers, b.closures[k].inliers) << "scan " << i;
+    }
+    closures += a.closures.size();
+  }
+  std::printf(
+      "full disk: %zu of %zu keyframes of session 2 written, %zu held; %zu closures, as "
+      "with room\n",
+      persisted, n2, held, closures);
+  EXPECT_GE(closures, n2 / 2);
+  EXPECT_NE(full_log.find("loop closure goes on"), std::string::npos) << full_log;
+  EXPECT_NE(full_log.find(std::to_string(held) + " keyframes"), std::string::npos) << full_log;
+  EXPECT_NE(full_log.find("not written"), std::string::npos) << full_log;
+  // The database is exactly what was written, and it checks out.
+  std::string verify;
+  EXPECT_EQ(runCommand(develBinDir() + "/ilc db verify " + db + " --json", &verify), 0) << verify;
+  EXPECT_NE(verify.find("\"keyframes\": " + std::to_string(n1 + persisted)), std::string::npos)
+      << verify;
+}
+
 /// Runs the node with @p params and expects it to exit 1 with @p message in its output.
 void expectStartupFailure(const std::string& name, const std::vector<std::string>& params,
                           const std::string& message, const std::string& log) {

@@ -85,6 +85,14 @@ struct LoopDetectorConfig {
   bool read_only = false;
   /// The index is snapshotted every this-many keyframes (0: only on shutdown and on request).
   int snapshot_interval = 500;
+  /// When writing a keyframe to the database fails (disk full, read-only, I/O error), the
+  /// keyframe is still queried, indexed and kept in memory, up to this many; later ones are
+  /// queried only (not kept) until the database takes writes again. 0: none are held. The
+  /// default, 12000, is 20 minutes of scans at 10 Hz when every scan is a keyframe.
+  int memory_fallback_keyframes = 12000;
+  /// Held keyframes are written again after 1 s of scan time, then after 2, 4, ... up to this
+  /// many seconds between attempts (scan stamps: deterministic offline, wall time live).
+  double database_retry_max_interval = 60.0;
 
   /// @brief Every problem of the configuration, naming the parameter, its value and the allowed
   /// values; empty when valid.

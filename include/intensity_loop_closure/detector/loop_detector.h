@@ -5,6 +5,7 @@
 /// the best candidates -> the keyframe committed to the database -> the loop closures.
 
 #include <cstdint>
+#include <deque>
 #include <functional>
 #include <future>
 #include <memory>
@@ -84,7 +85,14 @@ struct LoopClosure {
 struct DetectionResult {
   uint64_t keyframe_id = 0;  ///< id given to the scan (in read-only mode: not stored)
   uint32_t session = 0;
-  bool inserted = false;  ///< committed to the database (false in read-only mode)
+  /// Kept as a keyframe (indexed for later scans); false in read-only mode and when the database
+  /// failed and the memory fallback is full (memory_fallback_keyframes).
+  bool inserted = false;
+  /// Written to the database file; false without a database, in read-only mode, and while the
+  /// keyframe is held in memory because the database failed (see DetectorStatus).
+  bool persisted = false;
+  /// Keyframes held in memory, this one included, after this scan (DetectorStatus).
+  std::size_t unpersisted_keyframes = 0;
   std::size_t keypoints = 0;
   std::vector<LoopCandidate> candidates;   ///< retrieved, best retrieval score first
   std::vector<LoopClosure> loop_closures;  ///< accepted, most inliers (or best score) first
@@ -99,6 +107,13 @@ struct DetectorStatus {
   uint32_t session = 0;
   std::size_t index_entries = 0;    ///< descriptors (HBST) or postings (BoW)
   uint64_t snapshot_keyframes = 0;  ///< keyframes covered by the last snapshot written or loaded
+  /// Keyframes held in memory because writing them to the database failed (count, now).
+  std::size_t unpersisted_keyframes = 0;
+  /// Scans not kept as keyframes because the memory fallback was full (count, since start).
+  uint64_t dropped_keyframes = 0;
+  /// Failed attempts to write a keyframe to the database (count, since start).
+  uint64_t persist_failures = 0;
+  std::string last_persist_error;  ///< "" when no write failed
 };
 
 /// @brief A keyframe as the detector keeps it in memory for verification and display.
@@ -125,6 +140,13 @@ using DetectorLog = std::function<void(const std::string&)>;
 /// corrupted is rebuilt from the keyframes, with a log line saying so. Every keyframe is
 /// committed in its own transaction before process() returns its loop closures.
 ///
+/// When the commit fails (disk full, read-only file system, I/O error) the scan is still queried
+/// and its closures returned: the keyframe is indexed and held in memory (at most
+/// memory_fallback_keyframes; later scans are then queried only), and written, in id order, at
+/// the next attempt that succeeds (after 1, 2, 4, ... s of scan time, at most
+/// database_retry_max_interval). No snapshot is written while keyframes are held, so the
+/// database is always exactly the keyframes written, with a snapshot that covers no more.
+///
 /// Not thread-safe: one thread calls process(), saveSnapshot() and startSession().
 class LoopDetector {
  public:
@@ -132,14 +154,17 @@ class LoopDetector {
 
   /// @brief Throws std::invalid_argument for an invalid configuration, ShapeMismatch when the
   /// database was made with an incompatible one, StoreError when it cannot be opened.
-  explicit LoopDetector(LoopDetectorConfig config, DetectorLog log = {});
-  /// @brief Writes the index snapshot (read-write databases).
+  /// @p warn gets the lines about failures (database writes, snapshots); when empty, @p log does.
+  explicit LoopDetector(LoopDetectorConfig config, DetectorLog log = {}, DetectorLog warn = {});
+  /// @brief Writes the held keyframes and the index snapshot (read-write databases); says in a
+  /// warning how many keyframes could not be written.
   ~LoopDetector();
   LoopDetector(const LoopDetector&) = delete;
   LoopDetector& operator=(const LoopDetector&) = delete;
 
   /// @brief Runs the whole pipeline on one scan. Throws std::invalid_argument for a scan the
-  /// projection rejects (nothing is stored then), StoreError when the database fails.
+  /// projection rejects (nothing is stored then). A database that fails to take the keyframe
+  /// does not make it throw (see the class comment).
   DetectionResult process(const PointView& scan, double stamp,
                           const std::optional<Eigen::Isometry3d>& pose = std::nullopt);
   /// @brief Same from a panorama already built with this detector's projection.
@@ -157,11 +182,16 @@ class LoopDetector {
   /// or not verification is configured. Throws std::out_of_range for an unknown keyframe.
   DetectionResult compare(const PointView& scan, double stamp, uint64_t match_id);
 
-  /// @brief Writes the index snapshot now and waits for it (no-op in memory or read-only
-  /// mode). The periodic snapshots of process() are written on a background thread.
+  /// @brief Writes the held keyframes and the index snapshot now and waits for it (no-op in
+  /// memory or read-only mode). Throws StoreError when keyframes stay held or the snapshot
+  /// cannot be written. The periodic snapshots of process() are written on a background thread.
   void saveSnapshot();
+  /// @brief Writes the keyframes held in memory now, whatever the back-off; true when none is
+  /// held afterwards.
+  bool persistHeld();
   /// @brief Ends the current session and starts a new one; returns its id. Scans of the new
-  /// session are not excluded by the previous session's recent scans.
+  /// session are not excluded by the previous session's recent scans. Throws StoreError when
+  /// keyframes of the current session stay held (they must be written under it).
   uint32_t startSession();
 
   std::size_t size() const { return keyframes_.size(); }
@@ -188,12 +218,22 @@ class LoopDetector {
   DetectionResult processWithCloud(Features features, std::vector<cv::Point3f> cloud, double stamp,
                                    const std::optional<Eigen::Isometry3d>& pose);
   void log(const std::string& line) const;
+  void warn(const std::string& line) const;
+  /// Commits @p keyframe (its id must be the store's next); false, counted and logged, when the
+  /// database fails.
+  bool persist(Keyframe& keyframe, double stamp);
+  /// persistHeld() at scan time @p stamp (for the back-off).
+  bool persistHeld(double stamp);
+  void holdOrDrop(Keyframe keyframe, StoredKeyframe& stored, DetectionResult& result);
+  std::string heldRange() const;
+  void pollSnapshot();
   std::vector<uint8_t> snapshotPayload() const;
   void startBackgroundSnapshot();
   void waitForSnapshot();
 
   LoopDetectorConfig config_;
   DetectorLog log_;
+  DetectorLog warn_;
   std::unique_ptr<PanoramaBuilder> builder_;
   std::unique_ptr<FeatureExtractor> extractor_;
   std::shared_ptr<const BowVocabulary> vocabulary_;
@@ -202,9 +242,22 @@ class LoopDetector {
   std::unique_ptr<GeometricVerifier> verifier_;
   std::vector<StoredKeyframe> keyframes_;
   uint32_t session_ = 1;
-  uint64_t session_start_ = 0;  ///< first keyframe id of the current session
-  uint64_t snapshot_keyframes_ = 0;
-  std::future<void> snapshot_job_;  ///< the periodic snapshot being written
+  uint64_t session_start_ = 0;           ///< first keyframe id of the current session
+  uint64_t snapshot_keyframes_ = 0;      ///< covered by the snapshot file on disk
+  uint64_t snapshot_job_keyframes_ = 0;  ///< covered by the one being written
+  uint64_t next_snapshot_at_ = 0;        ///< keyframe count that starts the next periodic one
+  int snapshot_backoff_ = 1;             ///< snapshot intervals to wait after a failure
+  std::future<void> snapshot_job_;       ///< the periodic snapshot being written
+
+  // The memory fallback: keyframes indexed but not yet written, in id order.
+  std::deque<Keyframe> held_;
+  uint64_t dropped_keyframes_ = 0;
+  uint64_t persist_failures_ = 0;
+  std::string last_persist_error_;
+  double retry_interval_ = 0.0;  ///< s of scan time between attempts; 0 while writes succeed
+  double retry_at_ = 0.0;        ///< scan stamp of the next attempt
+  double failed_at_ = 0.0;       ///< scan stamp of the last failure
+  bool fallback_full_logged_ = false;
 };
 
 /// @brief The keyframe of @p features as the detector stores it.
