@@ -345,6 +345,7 @@ add_executable(ilc
   src/tools/command_simulate.cpp
   src/tools/command_match.cpp
   src/tools/command_db.cpp
+  src/tools/command_detect.cpp
   src/tools/command_evaluate.cpp
 )
 target_include_directories(ilc PRIVATE src/tools)
@@ -476,6 +477,13 @@ if(CATKIN_ENABLE_TESTING)
   target_compile_definitions(test_evaluate_cli PRIVATE ILC_BINARY="$<TARGET_FILE:ilc>")
   add_dependencies(test_evaluate_cli ilc)
   ilc_target_warnings(test_evaluate_cli)
+  # `ilc detect` on a simulated drive, with a database on a disk that fills (issue 25).
+  catkin_add_gtest(test_detect_cli test/ros/test_detect_cli.cpp)
+  target_link_libraries(test_detect_cli ilc_test_support nlohmann_json::nlohmann_json
+    ${GTEST_MAIN_LIBRARIES})
+  target_compile_definitions(test_detect_cli PRIVATE ILC_BINARY="$<TARGET_FILE:ilc>")
+  add_dependencies(test_detect_cli ilc)
+  ilc_target_warnings(test_detect_cli)
 
   # nodelet (issue 7): rostests of the nodelet in a manager and of the standalone node, fed by
   # `rosbag play` (real bags, and simulated revisits written at test time).

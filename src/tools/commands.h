@@ -25,6 +25,9 @@ void addMatchCommand(CLI::App& app);
 /// @brief `ilc db info|verify DIR [--json]`.
 void addDbCommand(CLI::App& app);
 
+/// @brief `ilc detect INPUT [--config F] [--database DB] [--odometry TUM] --out DIR`.
+void addDetectCommand(CLI::App& app);
+
 /// @brief `ilc evaluate INPUT [--ground-truth FILE] [--config F | --sweep paper] --out DIR`.
 void addEvaluateCommand(CLI::App& app);
 

@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
   ilc::tools::addSimulateCommand(app);
   ilc::tools::addMatchCommand(app);
   ilc::tools::addDbCommand(app);
+  ilc::tools::addDetectCommand(app);
   ilc::tools::addEvaluateCommand(app);
   try {
     app.parse(argc, argv);

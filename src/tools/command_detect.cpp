@@ -1,0 +1,339 @@
+// `ilc detect`: the detector on any recording, without ground truth, as the nodelet runs it: every
+// scan queried, then kept as a keyframe; closures.csv for a backend, and with --odometry the
+// pose graph (g2o) and the trajectory the reference backend makes of the closures. With
+// --database the keyframes persist (or continue a database) exactly as in the nodelet,
+// including the memory fallback when the database stops taking writes.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <limits>
+#include <optional>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "commands.h"
+#include "input_loader.h"
+#include "intensity_loop_closure/backend/closure_graph.h"
+#include "intensity_loop_closure/common/statistics.h"
+#include "intensity_loop_closure/detector/loop_detector.h"
+#include "intensity_loop_closure/eval/ground_truth.h"
+#include "intensity_loop_closure/io/config_yaml.h"
+
+namespace ilc {
+namespace tools {
+namespace {
+
+struct DetectOptions {
+  std::string input;
+  std::string topic;
+  std::string sensor;
+  std::string config;
+  std::string database;
+  bool read_only = false;
+  std::string odometry;  ///< TUM file of the poses the scans come with ("" = none)
+  double stamp_tolerance = 0.05;
+  double rate = 10.0;  ///< Hz, for inputs without stamps (KITTI .bin, PCD)
+  int exclusion_window = -1;
+  std::size_t max_scans = 0;
+  std::string out;
+  bool json = false;
+  bool quiet = false;
+};
+
+void writePose(std::ostream& out, const Eigen::Isometry3d& pose) {
+  const Eigen::Quaterniond q(pose.linear());
+  const Eigen::Vector3d t = pose.translation();
+  out << t.x() << ' ' << t.y() << ' ' << t.z() << ' ' << q.x() << ' ' << q.y() << ' ' << q.z()
+      << ' ' << q.w();
+}
+
+void writeTum(const std::string& path,
+              const std::vector<std::pair<double, Eigen::Isometry3d>>& poses) {
+  std::ofstream out(path);
+  out << std::setprecision(9) << "# timestamp x y z qx qy qz qw\n";
+  for (const auto& [stamp, pose] : poses) {
+    out << std::fixed << std::setprecision(6) << stamp << std::defaultfloat << std::setprecision(9)
+        << ' ';
+    writePose(out, pose);
+    out << '\n';
+  }
+  if (!out) throw std::runtime_error("cannot write '" + path + "'");
+}
+
+/// The upper triangle of g2o's information matrix for EDGE_SE3:QUAT. g2o's rotation error is
+/// the quaternion's vector part, about half the rotation angle, so the information of the
+/// rotation block (ours: roll, pitch, yaw in radians) is scaled by 2 per axis.
+void writeG2oInformation(std::ostream& out, const Eigen::Matrix<double, 6, 6>& covariance) {
+  Eigen::Matrix<double, 6, 6> symmetric = 0.5 * (covariance + covariance.transpose());
+  Eigen::Matrix<double, 6, 6> info = symmetric.inverse();
+  const Eigen::Matrix<double, 6, 1> scale =
+      (Eigen::Matrix<double, 6, 1>() << 1, 1, 1, 2, 2, 2).finished();
+  info = scale.asDiagonal() * info * scale.asDiagonal();
+  for (int i = 0; i < 6; ++i) {
+    for (int j = i; j < 6; ++j) out << ' ' << info(i, j);
+  }
+}
+
+/// The pose graph of the keyframes (odometry edges between consecutive ones, loop edges) in
+/// g2o's format: VERTEX_SE3:QUAT id x y z qx qy qz qw, EDGE_SE3:QUAT a b (pose of b in a) info.
+void writeG2o(const std::string& path,
+              const std::vector<std::pair<uint64_t, Eigen::Isometry3d>>& keyframes,
+              const std::vector<LoopClosure>& closures, const OdometryNoise& noise) {
+  std::ofstream out(path);
+  out << std::setprecision(9);
+  for (const auto& [id, pose] : keyframes) {
+    out << "VERTEX_SE3:QUAT " << id << ' ';
+    writePose(out, pose);
+    out << '\n';
+  }
+  if (!keyframes.empty()) out << "FIX " << keyframes.front().first << '\n';
+  for (std::size_t i = 1; i < keyframes.size(); ++i) {
+    const Eigen::Isometry3d motion = keyframes[i - 1].second.inverse() * keyframes[i].second;
+    out << "EDGE_SE3:QUAT " << keyframes[i - 1].first << ' ' << keyframes[i].first << ' ';
+    writePose(out, motion);
+    writeG2oInformation(out, odometryCovariance(motion, noise));
+    out << '\n';
+  }
+  for (const LoopClosure& c : closures) {
+    out << "EDGE_SE3:QUAT " << c.match_id << ' ' << c.query_id << ' ';
+    writePose(out, c.transform);
+    writeG2oInformation(out, c.covariance);
+    out << '\n';
+  }
+  if (!out) throw std::runtime_error("cannot write '" + path + "'");
+}
+
+void runDetect(DetectOptions o) {
+  DetectorSettings settings = loadDetectorSettings(o.config);
+  if (o.sensor.empty() && !o.config.empty() && settings.sensor_given) {
+    o.sensor = settings.preset.name;
+  }
+  LoopDetectorConfig config = settings.detector;
+  config.database_dir = o.database;
+  config.read_only = o.read_only;
+  if (o.read_only && o.database.empty()) {
+    throw std::invalid_argument("--read-only needs --database (a database to localise against)");
+  }
+  if (o.exclusion_window >= 0) config.exclusion_window = o.exclusion_window;
+  std::filesystem::create_directories(o.out);
+
+  std::vector<StampedPose> odometry;
+  if (!o.odometry.empty()) {
+    odometry = readGroundTruth(o.odometry, PoseFormat::kTum);
+    std::sort(odometry.begin(), odometry.end(),
+              [](const StampedPose& a, const StampedPose& b) { return a.stamp < b.stamp; });
+  }
+
+  const std::string csv_path = o.out + "/closures.csv";
+  std::ofstream csv(csv_path);
+  csv << "query_id,query_stamp,query_session,match_id,match_stamp,match_session,score,matches,"
+         "inliers,rmse,x,y,z,qx,qy,qz,qw,persisted";
+  const char* axes[6] = {"x", "y", "z", "roll", "pitch", "yaw"};
+  for (int i = 0; i < 6; ++i) {
+    for (int j = i; j < 6; ++j) csv << ",cov_" << axes[i] << "_" << axes[j];
+  }
+  csv << '\n' << std::setprecision(9);
+
+  std::unique_ptr<LoopDetector> detector;
+  std::vector<std::string> warnings;
+  const std::size_t total = countScans(o.input, o.topic);
+  const std::size_t planned = o.max_scans > 0 ? std::min(total, o.max_scans) : total;
+  Progress progress("detecting", !o.quiet);
+  std::size_t scans = 0, rejected = 0, kept = 0, persisted = 0, without_pose = 0;
+  std::size_t with_closure = 0;
+  std::vector<double> total_ms;
+  std::vector<LoopClosure> closures;
+  std::vector<std::pair<uint64_t, Eigen::Isometry3d>> keyframe_poses;
+  std::vector<std::pair<double, Eigen::Isometry3d>> keyframe_tum;
+  std::string sensor;
+  ClosureGraph graph;
+  bool stamps_synthetic = false;
+  forEachScan(o.input, o.topic, o.sensor, o.max_scans, [&](LoadedScan& scan, std::size_t i) {
+    if (!detector) {
+      config.projection = scan.preset.projection;
+      sensor = scan.preset.name;
+      detector = std::make_unique<LoopDetector>(
+          config,
+          [&](const std::string& line) {
+            if (!o.quiet) std::cerr << "ilc detect: " << line << "\n";
+          },
+          [&](const std::string& line) {
+            warnings.push_back(line);
+            std::cerr << "ilc detect: warning: " << line << "\n";
+          });
+    }
+    // KITTI scans and PCD files have no stamps: the sensor's rate gives them.
+    if (i == 0) stamps_synthetic = scan.stamp == 0.0;
+    const double stamp = stamps_synthetic ? static_cast<double>(i) / o.rate : scan.stamp;
+    std::optional<Eigen::Isometry3d> pose;
+    if (!odometry.empty()) {
+      const PoseAssociation a = associatePoses({stamp}, odometry, o.stamp_tolerance);
+      pose = a.poses.front();
+      if (!pose) ++without_pose;
+    }
+    ++scans;
+    DetectionResult r;
+    try {
+      r = detector->process(scan.points.view(), stamp, pose);
+    } catch (const std::invalid_argument& e) {
+      ++rejected;
+      std::cerr << "ilc detect: rejected " << scan.source << ": " << e.what() << "\n";
+      return;
+    }
+    total_ms.push_back(r.timings.total_ms);
+    if (r.inserted) {
+      ++kept;
+      if (pose) {
+        keyframe_poses.emplace_back(r.keyframe_id, *pose);
+        keyframe_tum.emplace_back(stamp, *pose);
+        graph.addKeyframe(r.keyframe_id, stamp, *pose);
+      }
+    }
+    if (r.persisted) ++persisted;
+    if (!r.loop_closures.empty()) ++with_closure;
+    for (const LoopClosure& c : r.loop_closures) {
+      csv << c.query_id << ',' << std::fixed << std::setprecision(6) << c.query_stamp << ','
+          << c.query_session << ',' << c.match_id << ',' << c.match_stamp << ','
+          << std::defaultfloat << std::setprecision(9) << c.match_session << ',' << c.score << ','
+          << c.matches << ',' << c.inliers << ',' << c.rmse;
+      const Eigen::Quaterniond q(c.transform.linear());
+      const Eigen::Vector3d t = c.transform.translation();
+      csv << ',' << t.x() << ',' << t.y() << ',' << t.z() << ',' << q.x() << ',' << q.y() << ','
+          << q.z() << ',' << q.w() << ',' << (r.persisted ? 1 : 0);
+      for (int a = 0; a < 6; ++a) {
+        for (int b = a; b < 6; ++b) csv << ',' << c.covariance(a, b);
+      }
+      csv << '\n';
+      closures.push_back(c);
+      if (c.verified) graph.addClosure(c.query_id, c.match_id, c.transform, c.covariance);
+    }
+    progress.update(planned > 0 ? static_cast<double>(i + 1) / static_cast<double>(planned) : 1.0,
+                    std::to_string(closures.size()) + " closures");
+  });
+  progress.finish();
+  csv.close();
+  if (!csv) throw std::runtime_error("cannot write '" + csv_path + "'");
+  if (!detector) throw std::runtime_error("'" + o.input + "' holds no scan");
+
+  const DetectorStatus status = detector->status();
+  nlohmann::json j;
+  j["input"] = o.input;
+  j["sensor"] = sensor;
+  j["extractor"] = detector->extractorName();
+  j["index"] = toString(config.index);
+  j["scans"] = scans;
+  j["rejected"] = rejected;
+  j["keyframes_kept"] = kept;
+  j["scans_with_closure"] = with_closure;
+  j["closures"] = closures.size();
+  j["stamps"] = stamps_synthetic ? "from --rate (the input has none)" : "the input's";
+  j["median_ms"] = total_ms.empty() ? 0.0 : quantile(total_ms, 0.5);
+  j["p95_ms"] = total_ms.empty() ? 0.0 : quantile(total_ms, 0.95);
+  nlohmann::json db;
+  db["directory"] = o.database;
+  db["read_only"] = o.read_only;
+  db["session"] = status.session;
+  db["keyframes"] = status.keyframes;
+  db["persisted_this_run"] = persisted;
+  db["unpersisted_keyframes"] = status.unpersisted_keyframes;
+  db["dropped_keyframes"] = status.dropped_keyframes;
+  db["persist_failures"] = status.persist_failures;
+  db["last_persist_error"] = status.last_persist_error;
+  j["database"] = db;
+  if (!odometry.empty()) {
+    j["keyframes_without_pose"] = without_pose;
+    writeTum(o.out + "/keyframes_tum.txt", keyframe_tum);
+    writeG2o(o.out + "/graph.g2o", keyframe_poses, closures, OdometryNoise{});
+    if (graph.counts().keyframes > 1) {
+      const PoseGraphSummary s = graph.optimise();
+      writeTum(o.out + "/optimised_tum.txt", graph.path());
+      j["backend"] = {{"keyframes", graph.counts().keyframes},
+                      {"loop_edges", s.loop_edges},
+                      {"loop_edges_downweighted", s.loop_edges_downweighted},
+                      {"closures_to_keyframes_without_pose", graph.counts().unknown_keyframes},
+                      {"converged", s.converged},
+                      {"solve_ms", s.solve_ms}};
+    }
+  }
+  detector.reset();  // writes the held keyframes and the snapshot, or says what was not written
+  j["warnings"] = warnings;
+  {
+    std::ofstream out(o.out + "/summary.json");
+    out << j.dump(2) << "\n";
+    if (!out) throw std::runtime_error("cannot write '" + o.out + "/summary.json'");
+  }
+  if (o.json) {
+    std::cout << j.dump() << "\n";
+    return;
+  }
+  std::cout << o.input << " (" << sensor << ", " << j["extractor"].get<std::string>() << " + "
+            << j["index"].get<std::string>() << "): " << scans << " scans, " << with_closure
+            << " with a loop closure, " << closures.size() << " closures; median "
+            << std::setprecision(3) << j["median_ms"].get<double>() << " ms per scan\n";
+  if (!o.database.empty()) {
+    std::cout << "database " << o.database << ", session " << status.session << ": " << persisted
+              << " of the " << kept << " keyframes of this run written";
+    if (status.unpersisted_keyframes > 0) {
+      std::cout << "; " << status.unpersisted_keyframes
+                << " were not (the database took no more writes: see the warnings)";
+    }
+    if (status.dropped_keyframes > 0) {
+      std::cout << "; " << status.dropped_keyframes
+                << " scans were queried but not kept (memory_fallback_keyframes)";
+    }
+    std::cout << "\n";
+  }
+  std::cout << "wrote " << o.out << "/closures.csv"
+            << (odometry.empty() ? "" : ", keyframes_tum.txt, graph.g2o, optimised_tum.txt")
+            << " and summary.json\n";
+}
+
+}  // namespace
+
+void addDetectCommand(CLI::App& app) {
+  auto o = std::make_shared<DetectOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "detect",
+      "Run the detector over a recording (no ground truth needed) and write its loop closures");
+  cmd->add_option("input", o->input,
+                  "A .bag, a KITTI sequence folder (velodyne/*.bin) or one scan file")
+      ->required();
+  cmd->add_option("--topic", o->topic, "Bag topic (default: the bag's PointCloud2 topic)");
+  cmd->add_option("--sensor", o->sensor,
+                  "Sensor preset name or YAML file (default: the configuration's, else guessed "
+                  "from the cloud)");
+  cmd->add_option("--config", o->config,
+                  "Detector configuration YAML (default: the package's config/loop_closure.yaml)");
+  cmd->add_option("--database", o->database,
+                  "Keep the keyframes in a persistent database in DIR, or continue the one there "
+                  "(default: in memory)");
+  cmd->add_flag("--read-only", o->read_only,
+                "Query the --database without adding keyframes (localisation against a map)");
+  cmd->add_option("--odometry", o->odometry,
+                  "TUM file of the poses the scans come with (odometry): keyframes get poses, "
+                  "and graph.g2o / optimised_tum.txt are written");
+  cmd->add_option("--stamp-tolerance", o->stamp_tolerance,
+                  "Seconds between a scan's stamp and the odometry pose it takes")
+      ->default_val(0.05)
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--rate", o->rate, "Hz: stamps for inputs that have none (KITTI .bin, PCD)")
+      ->default_val(10.0)
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--exclusion-window", o->exclusion_window,
+                  "Keyframes of the recent past that are no loop (default: the configuration's)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--max-scans", o->max_scans, "Process at most this many scans (0 = all)")
+      ->default_val(0);
+  cmd->add_option("--out,-o", o->out, "Output folder")->required();
+  cmd->add_flag("--json", o->json, "Print summary.json as one line");
+  cmd->add_flag("--quiet,-q", o->quiet, "No progress on stderr");
+  cmd->callback([o]() { runDetect(*o); });
+}
+
+}  // namespace tools
+}  // namespace ilc

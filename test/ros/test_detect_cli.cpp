@@ -1,0 +1,172 @@
+// `ilc detect` as a user runs it on a recording without ground truth: the simulator's short drive
+// (a one-block loop, then its first street again), with its noisy odometry. Its closures go to
+// closures.csv and, through the reference backend, into a trajectory that must be closer to the
+// ground truth than the odometry; with --database on a disk that fills during the drive
+// (RLIMIT_FSIZE through prlimit), the closures must be those of the run without a database and
+// the database exactly what was written.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "command.h"
+#include "ilc_program.h"
+#include "intensity_loop_closure/eval/ground_truth.h"
+#include "intensity_loop_closure/eval/trajectory_error.h"
+
+namespace {
+
+using ilc::test::CommandResult;
+
+std::string tempDir(const std::string& name) {
+  return ilc::test::freshTempDir("ilc_detectcli", name);
+}
+
+nlohmann::json readJson(const std::string& path) {
+  std::ifstream f(path);
+  return nlohmann::json::parse(f);
+}
+
+/// The rows of closures.csv without the last columns from "persisted" on (which differ between
+/// a run that writes every keyframe and one that cannot).
+std::vector<std::string> closureRows(const std::string& path) {
+  std::ifstream f(path);
+  std::vector<std::string> rows;
+  std::string line;
+  std::getline(f, line);  // header
+  while (std::getline(f, line)) {
+    std::size_t pos = 0;
+    for (int comma = 0; comma < 17 && pos != std::string::npos; ++comma) {
+      pos = line.find(',', pos + 1);
+    }
+    rows.push_back(line.substr(0, pos));
+  }
+  return rows;
+}
+
+/// ATE (aligned, m) of a TUM file against the ground truth at its stamps.
+double ate(const std::string& tum, const std::vector<ilc::StampedPose>& truth) {
+  const std::vector<ilc::StampedPose> est = ilc::readGroundTruth(tum, ilc::PoseFormat::kTum);
+  std::vector<double> stamps;
+  std::vector<Eigen::Isometry3d> poses;
+  for (const auto& p : est) {
+    stamps.push_back(p.stamp);
+    poses.push_back(p.pose);
+  }
+  const ilc::PoseAssociation a = ilc::associatePoses(stamps, truth, 1e-3);
+  return ilc::absoluteTrajectoryError(poses, a.poses).rmse;
+}
+
+class DetectCli : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    sim_ = tempDir("sim");
+    const CommandResult s = ilc::test::runIlc("simulate --route short --seed 1 -q --out " + sim_);
+    ASSERT_EQ(s.status, 0) << s.out;
+    memory_ = tempDir("memory");
+    const CommandResult r = ilc::test::runIlc("detect " + sim_ + "/sequence.bag --odometry " +
+                                              sim_ + "/odometry_tum.txt -q --out " + memory_);
+    ASSERT_EQ(r.status, 0) << r.out;
+    std::cout << r.out;
+  }
+  static void TearDownTestSuite() {
+    std::filesystem::remove_all(sim_);
+    std::filesystem::remove_all(memory_);
+  }
+  static inline std::string sim_, memory_;
+};
+
+TEST_F(DetectCli, ClosuresAndTheBackendsTrajectory) {
+  const nlohmann::json j = readJson(memory_ + "/summary.json");
+  EXPECT_EQ(j["scans"], 589);
+  EXPECT_EQ(j["keyframes_kept"], 589);
+  EXPECT_EQ(j["keyframes_without_pose"], 0);
+  EXPECT_EQ(j["rejected"], 0);
+  const std::vector<std::string> rows = closureRows(memory_ + "/closures.csv");
+  EXPECT_EQ(rows.size(), j["closures"].get<std::size_t>());
+  // 120 scans of the drive have a true loop (within 5 m, more than 120 scans back; see
+  // test_evaluate_cli); every closure is one of them, so at most 120 scans close a loop, and
+  // the goal of recall at zero wrong closures asks for most of them (at least the paper's
+  // 0.7088 of the 120: 86).
+  const std::size_t with_closure = j["scans_with_closure"].get<std::size_t>();
+  EXPECT_LE(with_closure, 120U);
+  EXPECT_GE(with_closure, 86U);
+  // The graph: a vertex per keyframe, an odometry edge between consecutive ones, an edge per
+  // closure.
+  std::ifstream g2o(memory_ + "/graph.g2o");
+  std::size_t vertices = 0, edges = 0;
+  std::string line;
+  while (std::getline(g2o, line)) {
+    vertices += line.rfind("VERTEX_SE3:QUAT ", 0) == 0;
+    edges += line.rfind("EDGE_SE3:QUAT ", 0) == 0;
+  }
+  EXPECT_EQ(vertices, 589U);
+  EXPECT_EQ(edges, 588U + rows.size());
+  // What the closures do to the map: the optimised trajectory is closer to the ground truth
+  // than the odometry (goal of the trust issue: at most a fifth on the default drive; on this
+  // short one the odometry drifts less, so at most half).
+  const std::vector<ilc::StampedPose> truth =
+      ilc::readGroundTruth(sim_ + "/ground_truth_tum.txt", ilc::PoseFormat::kTum);
+  const double before = ate(memory_ + "/keyframes_tum.txt", truth);
+  const double after = ate(memory_ + "/optimised_tum.txt", truth);
+  std::printf("[ measured ] %zu scans with a closure, ATE odometry %.3f m -> optimised %.3f m\n",
+              with_closure, before, after);
+  EXPECT_LE(after, before / 2.0);
+}
+
+TEST_F(DetectCli, AFullDiskDoesNotSwitchLoopClosureOff) {
+  ASSERT_EQ(ilc::test::runCommand("command -v prlimit").status, 0) << "prlimit (util-linux)";
+  // 589 keyframes take about 12 MB; a 3 MB limit fills the disk after about a hundred, before
+  // the revisit that closes the loops.
+  const std::string db = tempDir("db"), out = tempDir("full");
+  const CommandResult r = ilc::test::runCommand(
+      "sh -c \"trap '' XFSZ; exec prlimit --fsize=3000000 -- \\\"\\$@\\\"\" sh " +
+      std::string(ILC_BINARY) + " detect " + sim_ + "/sequence.bag --database " + db +
+      " -q --out " + out);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const nlohmann::json j = readJson(out + "/summary.json");
+  const nlohmann::json& d = j["database"];
+  // The case reached the fallback before the revisit (scan 476 closes the first loop).
+  ASSERT_GT(d["persist_failures"].get<int>(), 0) << r.out;
+  const std::size_t written = d["persisted_this_run"].get<std::size_t>();
+  EXPECT_LT(written, 470U);
+  EXPECT_EQ(d["unpersisted_keyframes"].get<std::size_t>(), 589U - written);
+  EXPECT_EQ(d["dropped_keyframes"], 0);
+  // Every scan queried, with the closures of the run without a database.
+  EXPECT_EQ(j["scans"], 589);
+  const std::vector<std::string> full = closureRows(out + "/closures.csv");
+  const std::vector<std::string> memory = closureRows(memory_ + "/closures.csv");
+  ASSERT_GT(memory.size(), 0U);
+  EXPECT_EQ(full, memory);
+  // The log says what was not written; the database is exactly what was, and checks out.
+  EXPECT_NE(r.out.find("loop closure goes on"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("shutting down with " + std::to_string(589 - written) + " keyframes"),
+            std::string::npos)
+      << r.out;
+  const CommandResult v = ilc::test::runIlc("db verify " + db + " --json");
+  EXPECT_EQ(v.status, 0) << v.out;
+  const nlohmann::json report = ilc::test::lastJson(v);
+  EXPECT_EQ(report["keyframes"], written);
+  EXPECT_TRUE(report["problems"].empty()) << v.out;
+  // With room again, the next run continues the database after its last keyframe.
+  const std::string out2 = tempDir("again");
+  const CommandResult again = ilc::test::runIlc("detect " + sim_ + "/sequence.bag --database " +
+                                                db + " --max-scans 10 -q --out " + out2);
+  ASSERT_EQ(again.status, 0) << again.out;
+  const nlohmann::json j2 = readJson(out2 + "/summary.json");
+  EXPECT_EQ(j2["database"]["session"], 2);
+  EXPECT_EQ(j2["database"]["keyframes"], written + 10);
+  EXPECT_EQ(j2["database"]["persisted_this_run"], 10);
+  std::printf("[ measured ] disk full after %zu keyframes: %zu closures, as without a database\n",
+              written, full.size());
+  for (const auto& dir : {db, out, out2}) std::filesystem::remove_all(dir);
+}
+
+}  // namespace
