@@ -82,6 +82,6 @@ snapshot_interval: 500    # keyframes between index snapshots (0 = only on shutd
 # When a keyframe cannot be written (disk full, read-only, I/O error) it is still queried and
 # indexed, and held in memory until the database takes writes again (retried after 1, 2, 4, ...
 # s of scan time, up to database_retry_max_interval); beyond memory_fallback_keyframes held,
-# scans are queried only. About 15 kB each with ORB (300 keypoints), more with ICP clouds.
+# scans are queried only. About 22 kB each with ORB (300 keypoints), more with ICP clouds.
 memory_fallback_keyframes: 12000
 database_retry_max_interval: 60.0  # s

@@ -194,6 +194,11 @@ TEST(DetectorSettings, ThePackageFileGivesTheDocumentedDefaults) {
   EXPECT_EQ(s.detector.verifier.inlier_distance, defaults.verifier.inlier_distance);
   EXPECT_EQ(s.detector.verifier.max_rotation_sd, defaults.verifier.max_rotation_sd);
   EXPECT_EQ(s.detector.snapshot_interval, defaults.snapshot_interval);
+  EXPECT_EQ(s.detector.memory_fallback_keyframes, defaults.memory_fallback_keyframes);
+  EXPECT_EQ(s.detector.database_retry_max_interval, defaults.database_retry_max_interval);
+  EXPECT_EQ(detectorSettingsFromYaml(YAML::Load("{memory_fallback_keyframes: 7}"), "test")
+                .detector.memory_fallback_keyframes,
+            7);
   EXPECT_TRUE(s.detector.database_dir.empty());
 }
 

@@ -659,6 +659,14 @@ TEST(LoopDetectorConfig, ValidateNamesParameterValueAndAllowedValues) {
   ASSERT_EQ(surf.validate().size(), 1U);
   EXPECT_NE(surf.validate()[0].find("HBST needs binary"), std::string::npos);
   EXPECT_THROW(LoopDetector{surf}, std::invalid_argument);
+  LoopDetectorConfig fallback;
+  fallback.memory_fallback_keyframes = -1;
+  fallback.database_retry_max_interval = 0.5;
+  const auto f = fallback.validate();
+  ASSERT_EQ(f.size(), 2U);
+  EXPECT_EQ(f[0],
+            "memory_fallback_keyframes = -1 is not allowed (0 (hold none) or more keyframes)");
+  EXPECT_EQ(f[1], "database_retry_max_interval = 0.5 is not allowed (1 s or more)");
 }
 
 TEST(LoopDetectorMatcher, PairsNearestNeighboursWithinTheDistanceThatPassTheRatioTest) {
