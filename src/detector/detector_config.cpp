@@ -61,9 +61,9 @@ std::vector<std::string> LoopDetectorConfig::validate() const {
     add(describeProblem("snapshot_interval", std::to_string(snapshot_interval),
                         "0 (only on shutdown) or more keyframes"));
   }
-  if (memory_fallback_keyframes < 0) {
+  if (memory_fallback_keyframes < 1) {
     add(describeProblem("memory_fallback_keyframes", std::to_string(memory_fallback_keyframes),
-                        "0 (hold none) or more keyframes"));
+                        "1 or more keyframes"));
   }
   if (!(database_retry_max_interval >= 1.0)) {
     add(describeProblem("database_retry_max_interval", formatDouble(database_retry_max_interval),

@@ -45,8 +45,8 @@ StoredKeyframe toStoredKeyframe(uint64_t id, uint32_t session, double stamp,
   k.session = session;
   k.stamp = stamp;
   k.pose = pose;
-  k.descriptors =
-      features.descriptors.isContinuous() ? features.descriptors : features.descriptors.clone();
+  // A copy: the caller keeps the features (DetectionResult::features) and may change them.
+  k.descriptors = features.descriptors.clone();
   const float nan = std::numeric_limits<float>::quiet_NaN();
   k.points.reserve(features.size());
   k.pixels.reserve(features.size());
@@ -333,37 +333,77 @@ std::string LoopDetector::heldRange() const {
   return "ids " + std::to_string(held_.front().id) + ".." + std::to_string(held_.back().id);
 }
 
-bool LoopDetector::persist(Keyframe& keyframe, double stamp) {
-  const uint64_t expected = keyframe.id;
-  uint64_t id = 0;
-  try {
-    id = store_->add(keyframe);
-  } catch (const StoreError& e) {
-    ++persist_failures_;
-    last_persist_error_ = e.what();
-    failed_at_ = stamp;
-    const double max_interval = config_.database_retry_max_interval;
-    const bool first = retry_interval_ == 0.0;
-    const double previous = retry_interval_;
-    retry_interval_ = first ? 1.0 : std::min(2.0 * retry_interval_, max_interval);
-    retry_at_ = stamp + retry_interval_;
-    // One line when the database first fails, then one per attempt while the interval grows
-    // and one per attempt at the longest interval: at most one a minute by default.
-    if (first || retry_interval_ > previous || retry_interval_ >= max_interval) {
-      std::ostringstream line;
-      line << e.what() << ". "
-           << std::min(held_.size() + (first ? 1 : 0),
-                       static_cast<std::size_t>(config_.memory_fallback_keyframes))
-           << " keyframes held in memory (at most " << config_.memory_fallback_keyframes
-           << "), loop closure goes on; " << persist_failures_
-           << " failed writes so far, next attempt in " << retry_interval_ << " s";
-      warn(line.str());
-    }
-    return false;
+void LoopDetector::onPersistFailure(const StoreError& e, double stamp) {
+  ++persist_failures_;
+  last_persist_error_ = e.what();
+  failed_at_ = stamp;
+  const double max_interval = config_.database_retry_max_interval;
+  const bool first = retry_interval_ == 0.0;
+  const double previous = retry_interval_;
+  retry_interval_ = first ? 1.0 : std::min(2.0 * retry_interval_, max_interval);
+  retry_at_ = stamp + retry_interval_;
+  // One line when the database first fails, then one per attempt while the interval grows
+  // and one per attempt at the longest interval: at most one a minute by default.
+  if (first || retry_interval_ > previous || retry_interval_ >= max_interval) {
+    std::ostringstream line;
+    line << e.what() << ". "
+         << std::min(held_.size() + (first ? 1 : 0),
+                     static_cast<std::size_t>(config_.memory_fallback_keyframes))
+         << " keyframes held in memory (at most " << config_.memory_fallback_keyframes
+         << "), loop closure goes on; " << persist_failures_
+         << " failed writes so far, next attempt in " << retry_interval_ << " s";
+    warn(line.str());
   }
-  if (id != expected) {
-    throw std::logic_error("database '" + config_.database_dir + "' gave id " + std::to_string(id) +
-                           " to keyframe " + std::to_string(expected));
+}
+
+bool LoopDetector::persist(Keyframe& keyframe, double stamp, const StoredKeyframe* index) {
+  const uint64_t expected = keyframe.id;
+  const auto checkId = [&](uint64_t id) {
+    if (id != expected) {
+      store_->rollback();
+      throw std::logic_error("database '" + config_.database_dir + "' gave id " +
+                             std::to_string(id) + " to keyframe " + std::to_string(expected));
+    }
+  };
+  if (index == nullptr) {
+    uint64_t id = 0;
+    try {
+      id = store_->add(keyframe);
+    } catch (const StoreError& e) {
+      onPersistFailure(e, stamp);
+      return false;
+    }
+    checkId(id);
+    return true;
+  }
+  // One transaction over the store's insert and the index update: an exception from either
+  // leaves both as they were. The index is updated even when the store fails (the keyframe is
+  // then held); a commit that fails after the index update holds it as well.
+  bool staged = false;
+  try {
+    store_->begin();
+    checkId(store_->add(keyframe));
+    staged = true;
+  } catch (const StoreError& e) {
+    store_->rollback();
+    onPersistFailure(e, stamp);
+  } catch (...) {
+    store_->rollback();
+    throw;
+  }
+  try {
+    if (index_fault_) index_fault_(expected);
+    addToIndex(*index);
+  } catch (...) {
+    store_->rollback();
+    throw;
+  }
+  if (!staged) return false;
+  try {
+    store_->commit();
+  } catch (const StoreError& e) {
+    onPersistFailure(e, stamp);
+    return false;
   }
   return true;
 }
@@ -388,6 +428,12 @@ bool LoopDetector::persistHeld(double stamp) {
   return true;
 }
 
+void LoopDetector::hold(Keyframe keyframe) {
+  // The held copy owns its descriptors: the caller gets result.features and may change them.
+  keyframe.features.descriptors = keyframe.features.descriptors.clone();
+  held_.push_back(std::move(keyframe));
+}
+
 void LoopDetector::holdOrDrop(Keyframe keyframe, StoredKeyframe& stored, DetectionResult& result) {
   if (held_.size() >= static_cast<std::size_t>(config_.memory_fallback_keyframes)) {
     ++dropped_keyframes_;
@@ -400,10 +446,8 @@ void LoopDetector::holdOrDrop(Keyframe keyframe, StoredKeyframe& stored, Detecti
     }
     return;
   }
-  // The held copy owns its descriptors: the caller gets result.features and may change them.
-  keyframe.features.descriptors = keyframe.features.descriptors.clone();
-  held_.push_back(std::move(keyframe));
   addToIndex(stored);
+  hold(std::move(keyframe));
   keyframes_.push_back(std::move(stored));
   result.inserted = true;
 }
@@ -619,7 +663,12 @@ DetectionResult LoopDetector::compare(const PointView& scan, double stamp, uint6
 DetectionResult LoopDetector::process(const PointView& scan, double stamp,
                                       const std::optional<Eigen::Isometry3d>& pose) {
   const auto start = Clock::now();
-  Panorama pano = builder_->build(scan);
+  Panorama pano;
+  try {
+    pano = builder_->build(scan);
+  } catch (const std::invalid_argument& e) {
+    throw ScanRejected(e.what());
+  }
   const double projection_ms = msSince(start);
   DetectionResult result = processPanorama(std::move(pano), stamp, pose);
   result.timings.projection_ms = projection_ms;
@@ -650,9 +699,14 @@ DetectionResult LoopDetector::processWithCloud(Features features, std::vector<cv
                                                double stamp,
                                                const std::optional<Eigen::Isometry3d>& pose) {
   if (features.format != extractor_->descriptorFormat() && !features.empty()) {
-    throw std::invalid_argument("processFeatures: " + features.format.toString() +
-                                " descriptors, the detector's extractor gives " +
-                                extractor_->descriptorFormat().toString());
+    throw ScanRejected("processFeatures: " + features.format.toString() +
+                       " descriptors, the detector's extractor gives " +
+                       extractor_->descriptorFormat().toString());
+  }
+  if (static_cast<std::size_t>(features.descriptors.rows) != features.keypoints.size()) {
+    throw ScanRejected("processFeatures: " + std::to_string(features.descriptors.rows) +
+                       " descriptors for " + std::to_string(features.keypoints.size()) +
+                       " keypoints");
   }
   DetectionResult result;
   result.features = std::move(features);
@@ -684,11 +738,13 @@ DetectionResult LoopDetector::processWithCloud(Features features, std::vector<cv
       // Held keyframes go first (ids in order); a stamp before the last failure (a bag played
       // again, a clock reset) retries at once.
       if (!held_.empty() && (stamp >= retry_at_ || stamp < failed_at_)) persistHeld(stamp);
-      if (held_.empty() && persist(k, stamp)) {  // committed before anything is reported
-        addToIndex(stored);
+      if (held_.empty()) {
+        // Committed (with its index update) before anything is reported; when the database
+        // fails, indexed and held.
+        result.persisted = persist(k, stamp, &stored);
+        if (!result.persisted) hold(std::move(k));
         keyframes_.push_back(std::move(stored));
         result.inserted = true;
-        result.persisted = true;
       } else {
         holdOrDrop(std::move(k), stored, result);
       }

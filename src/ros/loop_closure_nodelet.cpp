@@ -226,7 +226,13 @@ LoopClosureNodelet::Impl::~Impl() {
   save_srv_.shutdown();
   reset_srv_.shutdown();
   status_srv_.shutdown();
-  queue_.close();
+  // process_all: the scans already accepted are processed (and their keyframes stored) first.
+  const bool drain = settings_.options.queue_policy == QueuePolicy::kProcessAll;
+  const std::size_t left = queue_.close(drain);
+  if (drain && left > 0) {
+    std::fprintf(stderr, "[ INFO] %s: processing the %zu queued scans before shutting down\n",
+                 name_.c_str(), left);
+  }
   if (worker_.joinable()) worker_.join();
   std::lock_guard<std::mutex> lock(detector_mutex_);
   detector_.reset();  // writes the index snapshot of a read-write database
@@ -344,7 +350,9 @@ void LoopClosureNodelet::Impl::processScan(const QueuedScan& scan) {
     std::lock_guard<std::mutex> lock(detector_mutex_);
     try {
       result = detector_->process(points.view(), msg.header.stamp.toSec(), pose);
-    } catch (const std::invalid_argument& e) {
+    } catch (const ScanRejected& e) {
+      // Nothing was stored. Other exceptions (index, memory) are errors, counted by the worker;
+      // they leave store and index as they were, so the next scan goes on.
       reject("projection", describeCloud(msg) + ": " + e.what());
       return;
     }

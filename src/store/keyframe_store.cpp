@@ -1,7 +1,10 @@
 #include "intensity_loop_closure/store/keyframe_store.h"
 
+#include <fcntl.h>
 #include <sqlite3.h>
+#include <sys/file.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <cstring>
@@ -114,6 +117,36 @@ bool isDirectory(const std::string& path) {
   return ::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
 }
 
+/// Takes the writer's lock of @p directory and writes this process's PID into it; returns the
+/// descriptor that holds it. Throws StoreError naming the holder's PID when another has it.
+int lockForWriting(const std::string& directory) {
+  const std::string path = directory + "/" + KeyframeStore::kLockFile;
+  const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd < 0) {
+    throw StoreError("cannot open the lock file '" + path + "': " + std::strerror(errno));
+  }
+  if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    const int error = errno;
+    char buf[32] = {};
+    const ssize_t n = ::pread(fd, buf, sizeof(buf) - 1, 0);
+    ::close(fd);
+    std::string holder = n > 0 ? std::string(buf, static_cast<std::size_t>(n)) : "";
+    while (!holder.empty() && (holder.back() == '\n' || holder.back() == ' ')) holder.pop_back();
+    if (error == EWOULDBLOCK) {
+      throw StoreError("database '" + directory + "' is in use by another writer" +
+                       (holder.empty() ? std::string() : " (PID " + holder + ")") +
+                       ": stop it, or open the database read-only alongside (read_only: true)");
+    }
+    throw StoreError("cannot lock '" + path + "': " + std::strerror(error));
+  }
+  // The PID is for the message above only: a full disk must not keep a writer from starting.
+  const std::string pid = std::to_string(::getpid()) + "\n";
+  if (::ftruncate(fd, 0) == 0) {
+    [[maybe_unused]] const ssize_t written = ::pwrite(fd, pid.data(), pid.size(), 0);
+  }
+  return fd;
+}
+
 }  // namespace
 
 std::vector<uint8_t> encodeFeatures(const Features& features) {
@@ -198,6 +231,7 @@ KeyframeStore::KeyframeStore(const std::string& directory, const StoreShape& sha
   }
   if (!isDirectory(directory))
     throw StoreError("database directory '" + directory + "' does not exist");
+  if (mode == Mode::kReadWrite) lock_fd_ = lockForWriting(directory);
   const std::string path = directory + "/" + kFileName;
   const int flags =
       mode == Mode::kReadOnly ? SQLITE_OPEN_READONLY : (SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
@@ -205,6 +239,7 @@ KeyframeStore::KeyframeStore(const std::string& directory, const StoreShape& sha
     const std::string reason = db_ != nullptr ? sqlite3_errmsg(db_) : "out of memory";
     sqlite3_close(db_);
     db_ = nullptr;
+    if (lock_fd_ >= 0) ::close(lock_fd_);
     throw StoreError("cannot open '" + path + "': " + reason);
   }
   sqlite3_busy_timeout(db_, 5000);
@@ -261,11 +296,44 @@ KeyframeStore::KeyframeStore(const std::string& directory, const StoreShape& sha
   } catch (...) {
     sqlite3_close(db_);
     db_ = nullptr;
+    if (lock_fd_ >= 0) ::close(lock_fd_);
     throw;
   }
 }
 
-KeyframeStore::~KeyframeStore() { sqlite3_close(db_); }
+KeyframeStore::~KeyframeStore() {
+  rollback();
+  sqlite3_close(db_);
+  if (lock_fd_ >= 0) ::close(lock_fd_);  // releases the writer's lock
+}
+
+void KeyframeStore::begin() {
+  if (mode_ == Mode::kReadOnly) throw StoreError(what() + " is open read-only");
+  if (in_transaction_) throw std::logic_error(what() + ": begin() inside a transaction");
+  exec("BEGIN IMMEDIATE");
+  in_transaction_ = true;
+  session_at_begin_ = session_;
+  next_id_at_begin_ = next_id_;
+}
+
+void KeyframeStore::commit() {
+  if (!in_transaction_) throw std::logic_error(what() + ": commit() without begin()");
+  try {
+    exec("COMMIT");
+  } catch (const StoreError&) {
+    rollback();
+    throw;
+  }
+  in_transaction_ = false;
+}
+
+void KeyframeStore::rollback() noexcept {
+  if (!in_transaction_) return;
+  if (sqlite3_get_autocommit(db_) == 0) sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+  in_transaction_ = false;
+  session_ = session_at_begin_;
+  next_id_ = next_id_at_begin_;
+}
 
 std::string KeyframeStore::what() const { return "database '" + directory_ + "'"; }
 
@@ -319,7 +387,11 @@ uint64_t KeyframeStore::add(Keyframe& keyframe) {
   } catch (const StoreError& e) {
     // SQLite rolls a failed autocommit statement back; after an I/O error it may leave the
     // transaction open, and the next add() must not run inside it.
-    if (sqlite3_get_autocommit(db_) == 0) sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+    if (in_transaction_) {
+      rollback();
+    } else if (sqlite3_get_autocommit(db_) == 0) {
+      sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+    }
     throw StoreError(what() + ": keyframe " + std::to_string(keyframe.id) +
                      " was not stored: " + e.what());
   }

@@ -1,13 +1,17 @@
-/// A database that stops taking writes (a full disk, made here with RLIMIT_FSIZE: every write
-/// past the limit fails with EFBIG, as one past the end of a full file system fails with ENOSPC)
-/// must not switch loop closure off: the scans are still queried, with the same closures as a
-/// detector without a database, the keyframes are held in memory and written when the database
-/// takes writes again, and a detector that ends first leaves exactly what was written.
+/// Faults of the database. One that stops taking writes (a full disk, made here with
+/// RLIMIT_FSIZE: every write past the limit fails with EFBIG, as one past the end of a full file
+/// system fails with ENOSPC) must not switch loop closure off: the scans are still queried, with
+/// the same closures as a detector without a database, the keyframes are held in memory and
+/// written when the database takes writes again, and a detector that ends first leaves exactly
+/// what was written. An exception between the store's insert and the index update leaves both
+/// as they were; features that do not fit are rejected before anything is stored.
 
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cstddef>
@@ -18,6 +22,7 @@
 #include "command.h"
 #include "intensity_loop_closure/detector/loop_detector.h"
 #include "intensity_loop_closure/image/cloud_decoder.h"
+#include "intensity_loop_closure/image/panorama_builder.h"
 #include "intensity_loop_closure/sim/lidar_model.h"
 #include "intensity_loop_closure/sim/sim_output.h"
 #include "intensity_loop_closure/sim/sim_sequence.h"
@@ -266,6 +271,121 @@ TEST_F(DatabaseFullTest, EndingWhileTheDiskIsFullLeavesExactlyWhatWasWritten) {
   const DetectionResult r = next.process(scan(0).view(), stamp(100));
   EXPECT_EQ(r.keyframe_id, kScans + written);
   EXPECT_TRUE(r.persisted);
+}
+
+TEST_F(DatabaseFullTest, ARestartOnAFullDiskStillClosesLoopsAndRecordsItsSessionLater) {
+  const std::string dir = test::makeTempDir("ilc_full_restart");
+  // A first run that ends without closing the database (a crash, a power cut): its write-ahead
+  // log stays, and the next run must append to it to record anything.
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    {
+      LoopDetectorConfig c = config(dir);
+      c.snapshot_interval = 0;
+      auto* detector = new LoopDetector(c);  // never destroyed: no checkpoint, no snapshot
+      for (std::size_t n = 0; n < kScans; ++n) detector->process(scan(n).view(), stamp(n));
+    }
+    ::_exit(0);
+  }
+  int child_status = 0;
+  ASSERT_EQ(::waitpid(child, &child_status, 0), child);
+  ASSERT_TRUE(WIFEXITED(child_status) && WEXITSTATUS(child_status) == 0);
+  const std::string wal = dir + "/" + std::string(KeyframeStore::kFileName) + "-wal";
+  ASSERT_GT(fileSize(wal), 0) << "the first run left its write-ahead log";
+
+  std::vector<std::string> warnings;
+  std::optional<FileSizeLimit> limit;
+  limit.emplace(static_cast<rlim_t>(fileSize(wal)));
+  ASSERT_TRUE(limit->ok());
+  {
+    LoopDetector detector(config(dir), {},
+                          [&](const std::string& line) { warnings.push_back(line); });
+    // The case reached the fallback at start: the session could not be recorded.
+    bool session_warning = false;
+    for (const auto& w : warnings) {
+      session_warning |= w.find("cannot record session 2") != std::string::npos;
+    }
+    ASSERT_TRUE(session_warning) << (warnings.empty() ? "no warning" : warnings.front());
+    EXPECT_EQ(detector.session(), 2U);
+    EXPECT_EQ(detector.size(), kScans);
+    std::size_t closures = 0;
+    for (std::size_t n = kScans; n < kScans + 6; ++n) {
+      const DetectionResult r = detector.process(scan(n).view(), stamp(n));
+      EXPECT_TRUE(r.inserted);
+      EXPECT_FALSE(r.persisted);
+      // The second visit closes loops with the first run's keyframes (an earlier session).
+      if (!r.loop_closures.empty() && r.loop_closures.front().match_id == n - kScans) ++closures;
+    }
+    EXPECT_EQ(closures, 6U);
+    EXPECT_EQ(detector.status().unpersisted_keyframes, 6U);
+    limit->lift();
+    EXPECT_TRUE(detector.persistHeld());
+    EXPECT_EQ(detector.status().unpersisted_keyframes, 0U);
+  }
+  KeyframeStore store(dir, {}, KeyframeStore::Mode::kReadOnly);
+  EXPECT_TRUE(store.verify().problems.empty());
+  const std::vector<SessionSummary> sessions = store.sessions();
+  ASSERT_EQ(sessions.size(), 2U);
+  EXPECT_EQ(sessions[0].keyframes, kScans);
+  EXPECT_EQ(sessions[1].id, 2U);
+  EXPECT_EQ(sessions[1].keyframes, 6U);
+  EXPECT_EQ(sessions[1].first_id, kScans);
+}
+
+TEST_F(DatabaseFullTest, AnExceptionBetweenStoreAndIndexLeavesBothAsTheyWere) {
+  const std::string dir = test::makeTempDir("ilc_fault");
+  const std::size_t total = kScans + 10;
+  // The reference: the same scans without the failed attempt.
+  const std::vector<DetectionResult> want = reference(total);
+  {
+    LoopDetector detector(config(dir));
+    bool fail_once = true;
+    detector.setIndexFaultForTesting([&](uint64_t id) {
+      if (id == 10 && fail_once) {
+        fail_once = false;
+        throw std::runtime_error("injected fault");
+      }
+    });
+    for (std::size_t n = 0; n < 10; ++n) detector.process(scan(n).view(), stamp(n));
+    const DetectorStatus before = detector.status();
+    EXPECT_THROW(detector.process(scan(10).view(), stamp(10)), std::runtime_error);
+    ASSERT_FALSE(fail_once) << "the fault was injected";
+    const DetectorStatus after = detector.status();
+    EXPECT_EQ(after.keyframes, 10U);
+    EXPECT_EQ(after.index_entries, before.index_entries);
+    EXPECT_EQ(after.persist_failures, 0U);
+    // The next scans go on with the id the failed one would have had.
+    for (std::size_t n = 10; n < total; ++n) {
+      const DetectionResult r = detector.process(scan(n).view(), stamp(n));
+      ASSERT_EQ(r.keyframe_id, n);
+      EXPECT_TRUE(r.persisted);
+      expectSameClosures(r, want[n], n);
+    }
+  }
+  const DatabaseReport report = inspectDatabase(dir, true);
+  EXPECT_TRUE(report.problems.empty()) << report.problems.front();
+  EXPECT_EQ(report.keyframes, total);
+}
+
+TEST_F(DatabaseFullTest, FeaturesWithoutADescriptorPerKeypointAreRejectedAndNothingIsStored) {
+  const std::string dir = test::makeTempDir("ilc_rows");
+  LoopDetector detector(config(dir));
+  const LoopDetectorConfig c = config(dir);
+  Features f = detector.extract(PanoramaBuilder(c.projection).build(scan(0).view()));
+  ASSERT_GT(f.size(), 10U);
+  f.keypoints.pop_back();
+  EXPECT_THROW(detector.processFeatures(f, 0.0), ScanRejected);
+  EXPECT_EQ(detector.size(), 0U);
+  EXPECT_EQ(detector.status().index_entries, 0U);
+  f.descriptors = f.descriptors.rowRange(0, static_cast<int>(f.keypoints.size())).clone();
+  DetectionResult r = detector.processFeatures(f, 0.0);
+  EXPECT_TRUE(r.persisted);
+  EXPECT_EQ(r.keyframe_id, 0U);
+  // The detector keeps its own copy of the descriptors: changing the caller's leaves it.
+  const cv::Mat stored = detector.keyframe(0).descriptors.clone();
+  r.features.descriptors.setTo(0);
+  EXPECT_EQ(cv::norm(detector.keyframe(0).descriptors, stored, cv::NORM_INF), 0.0);
 }
 
 TEST_F(DatabaseFullTest, BeyondTheMemoryBoundScansAreQueriedButNotKept) {

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <sqlite3.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -101,6 +102,64 @@ TEST(KeyframeStore, StoresAndReloadsKeyframesAcrossSessions) {
   EXPECT_EQ(report.keyframes, 4U);
   EXPECT_EQ(report.sessions, 2U);
   EXPECT_EQ(report.descriptors, 50U + 51U + 52U + 10U);
+}
+
+TEST(KeyframeStore, ASecondWriterIsRefusedNamingThePidAndReadersMayJoin) {
+  const std::string dir = tempDir();
+  {
+    KeyframeStore writer(dir, kShape);
+    Keyframe k = makeKeyframe(5, 1, false);
+    writer.add(k);
+    const std::string pid = std::to_string(::getpid());
+    try {
+      KeyframeStore second(dir, kShape);
+      FAIL() << "a second writer opened the database";
+    } catch (const StoreError& e) {
+      EXPECT_NE(std::string(e.what()).find("in use by another writer (PID " + pid + ")"),
+                std::string::npos)
+          << e.what();
+    }
+    // Another process is refused the same way (the lock is the kernel's, not this process's).
+    const pid_t child = ::fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      int code = 1;
+      try {
+        KeyframeStore other(dir, kShape);
+      } catch (const StoreError& e) {
+        code = std::string(e.what()).find("(PID " + pid + ")") != std::string::npos ? 0 : 2;
+      }
+      ::_exit(code);
+    }
+    int status = 0;
+    ASSERT_EQ(::waitpid(child, &status, 0), child);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
+    KeyframeStore reader(dir, kShape, KeyframeStore::Mode::kReadOnly);
+    EXPECT_EQ(reader.size(), 1U);
+  }
+  // Released with the writer: the next one opens.
+  KeyframeStore next(dir, kShape);
+  EXPECT_EQ(next.size(), 1U);
+}
+
+TEST(KeyframeStore, ARolledBackTransactionLeavesNothingAndReusesTheIds) {
+  const std::string dir = tempDir();
+  KeyframeStore store(dir, kShape);
+  Keyframe a = makeKeyframe(5, 1, false);
+  EXPECT_EQ(store.add(a), 0U);
+  store.begin();
+  Keyframe b = makeKeyframe(5, 2, true);
+  EXPECT_EQ(store.add(b), 1U);
+  store.rollback();
+  EXPECT_EQ(store.size(), 1U);
+  EXPECT_EQ(store.nextId(), 1U);
+  store.begin();
+  Keyframe c = makeKeyframe(6, 3, true);
+  EXPECT_EQ(store.add(c), 1U);
+  store.commit();
+  EXPECT_EQ(store.size(), 2U);
+  expectSame(store.get(1), c);
+  EXPECT_TRUE(store.verify().problems.empty());
 }
 
 TEST(KeyframeStore, RefusesAnotherShapeNamingTheDifference) {

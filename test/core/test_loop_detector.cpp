@@ -665,7 +665,7 @@ TEST(LoopDetectorConfig, ValidateNamesParameterValueAndAllowedValues) {
   const auto f = fallback.validate();
   ASSERT_EQ(f.size(), 2U);
   EXPECT_EQ(f[0],
-            "memory_fallback_keyframes = -1 is not allowed (0 (hold none) or more keyframes)");
+            "memory_fallback_keyframes = -1 is not allowed (1 or more keyframes)");
   EXPECT_EQ(f[1], "database_retry_max_interval = 0.5 is not allowed (1 s or more)");
 }
 

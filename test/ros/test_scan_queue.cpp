@@ -74,5 +74,26 @@ TEST(ScanQueue, PopWaitsForAnItemAndCloseWakesIt) {
   EXPECT_FALSE(q.pop(v));
 }
 
+TEST(ScanQueue, CloseDiscardsWaitingItemsUnlessDrained) {
+  ScanQueue<int> dropping(4);
+  dropping.push(1);
+  dropping.push(2);
+  EXPECT_EQ(dropping.close(), 0U);
+  int v = 0;
+  EXPECT_FALSE(dropping.pop(v));
+  // process_all: the consumer gets every accepted item, in order, then false.
+  ScanQueue<int> draining(4);
+  draining.push(1);
+  draining.push(2);
+  draining.push(3);
+  EXPECT_EQ(draining.close(true), 3U);
+  EXPECT_EQ(draining.push(4), 1U);  // nothing is accepted after close
+  for (int expected : {1, 2, 3}) {
+    ASSERT_TRUE(draining.pop(v));
+    EXPECT_EQ(v, expected);
+  }
+  EXPECT_FALSE(draining.pop(v));
+}
+
 }  // namespace
 }  // namespace ilc

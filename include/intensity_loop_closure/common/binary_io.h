@@ -12,6 +12,14 @@
 #include <utility>
 #include <vector>
 
+// Every format of the package is little-endian and is written by copying values as the host
+// holds them: a big-endian host would write files no other machine reads. Refuse to build there
+// rather than write them (byte swapping in BinaryWriter/BinaryReader would be the port).
+#if defined(__BYTE_ORDER__) && defined(__ORDER_LITTLE_ENDIAN__)
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__,
+              "intensity_loop_closure's file formats need a little-endian host");
+#endif
+
 namespace ilc {
 
 /// @brief A file or buffer is truncated, corrupted, of another kind or of an unsupported version.

@@ -87,8 +87,9 @@ struct LoopDetectorConfig {
   int snapshot_interval = 500;
   /// When writing a keyframe to the database fails (disk full, read-only, I/O error), the
   /// keyframe is still queried, indexed and kept in memory, up to this many; later ones are
-  /// queried only (not kept) until the database takes writes again. 0: none are held. The
-  /// default, 12000, is 20 minutes of scans at 10 Hz when every scan is a keyframe.
+  /// queried only (not kept) until the database takes writes again (at least 1: the keyframe
+  /// whose commit failed is indexed already). The default, 12000, is 20 minutes of scans at
+  /// 10 Hz when every scan is a keyframe.
   int memory_fallback_keyframes = 12000;
   /// Held keyframes are written again after 1 s of scan time, then after 2, 4, ... up to this
   /// many seconds between attempts (scan stamps: deterministic offline, wall time live).

@@ -32,6 +32,13 @@ namespace ilc {
 
 class PanoramaBuilder;
 
+/// @brief The scan cannot be processed: the projection rejects it, or its features do not fit
+/// the detector (descriptor format, one descriptor per keypoint). Nothing was stored or indexed.
+class ScanRejected : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
 /// @brief Milliseconds spent in each stage of one process() call.
 struct StageTimings {
   double projection_ms = 0.0;
@@ -162,16 +169,18 @@ class LoopDetector {
   LoopDetector(const LoopDetector&) = delete;
   LoopDetector& operator=(const LoopDetector&) = delete;
 
-  /// @brief Runs the whole pipeline on one scan. Throws std::invalid_argument for a scan the
-  /// projection rejects (nothing is stored then). A database that fails to take the keyframe
-  /// does not make it throw (see the class comment).
+  /// @brief Runs the whole pipeline on one scan. Throws ScanRejected for a scan the projection
+  /// rejects. A database that fails to take the keyframe does not make it throw (see the class
+  /// comment). Any other exception (e.g. from the index) leaves store and index as they were
+  /// before the call: the keyframe is committed in one transaction with its index update.
   DetectionResult process(const PointView& scan, double stamp,
                           const std::optional<Eigen::Isometry3d>& pose = std::nullopt);
   /// @brief Same from a panorama already built with this detector's projection.
   DetectionResult processPanorama(Panorama panorama, double stamp,
                                   const std::optional<Eigen::Isometry3d>& pose = std::nullopt);
   /// @brief Same from features already extracted with this detector's extractor (e.g. once per
-  /// extractor for several index configurations); the result has no panorama.
+  /// extractor for several index configurations); the result has no panorama. Throws
+  /// ScanRejected for features of another format or without one descriptor per keypoint.
   DetectionResult processFeatures(Features features, double stamp,
                                   const std::optional<Eigen::Isometry3d>& pose = std::nullopt);
   /// @brief Features of @p panorama with this detector's extractor.
@@ -193,6 +202,12 @@ class LoopDetector {
   /// session are not excluded by the previous session's recent scans. Throws StoreError when
   /// keyframes of the current session stay held (they must be written under it).
   uint32_t startSession();
+
+  /// @brief Test hook: called between the keyframe's store insert and its index update, inside
+  /// the transaction (an exception from it must leave store and index as they were).
+  void setIndexFaultForTesting(std::function<void(uint64_t)> hook) {
+    index_fault_ = std::move(hook);
+  }
 
   std::size_t size() const { return keyframes_.size(); }
   uint32_t session() const { return session_; }
@@ -220,10 +235,12 @@ class LoopDetector {
   void log(const std::string& line) const;
   void warn(const std::string& line) const;
   /// Commits @p keyframe (its id must be the store's next); false, counted and logged, when the
-  /// database fails.
-  bool persist(Keyframe& keyframe, double stamp);
+  /// database fails. With @p index, it is indexed inside the transaction.
+  bool persist(Keyframe& keyframe, double stamp, const StoredKeyframe* index = nullptr);
+  void onPersistFailure(const StoreError& e, double stamp);
   /// persistHeld() at scan time @p stamp (for the back-off).
   bool persistHeld(double stamp);
+  void hold(Keyframe keyframe);
   void holdOrDrop(Keyframe keyframe, StoredKeyframe& stored, DetectionResult& result);
   std::string heldRange() const;
   void pollSnapshot();
@@ -258,6 +275,7 @@ class LoopDetector {
   double retry_at_ = 0.0;        ///< scan stamp of the next attempt
   double failed_at_ = 0.0;       ///< scan stamp of the last failure
   bool fallback_full_logged_ = false;
+  std::function<void(uint64_t)> index_fault_;
 };
 
 /// @brief The keyframe of @p features as the detector stores it.

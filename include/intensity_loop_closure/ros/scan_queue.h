@@ -41,25 +41,30 @@ class ScanQueue {
     return dropped;
   }
 
-  /// @brief Waits for an item and moves it into @p out; returns false once closed (items still
-  /// waiting then are discarded).
+  /// @brief Waits for an item and moves it into @p out; returns false once closed and empty.
   bool pop(T& out) {
     std::unique_lock<std::mutex> lock(mutex_);
     ready_.wait(lock, [this] { return closed_ || !items_.empty(); });
-    if (closed_) return false;
+    if (items_.empty()) return false;
     out = std::move(items_.front());
     items_.pop_front();
     return true;
   }
 
-  /// @brief Wakes the consumer and makes every further pop() return false.
-  void close() {
+  /// @brief Wakes the consumer; later push() calls are dropped. Without @p drain the waiting
+  /// items are discarded and every further pop() returns false; with it pop() still returns
+  /// them, then false (queue_policy process_all: nothing accepted is lost at shutdown). Returns
+  /// the number of items left to the consumer.
+  std::size_t close(bool drain = false) {
+    std::size_t left = 0;
     {
       std::lock_guard<std::mutex> lock(mutex_);
       closed_ = true;
-      items_.clear();
+      if (!drain) items_.clear();
+      left = items_.size();
     }
     ready_.notify_all();
+    return left;
   }
 
   std::size_t size() const {

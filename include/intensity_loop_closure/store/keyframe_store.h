@@ -71,10 +71,14 @@ class KeyframeStore {
   enum class Mode { kReadWrite, kReadOnly };
   static constexpr const char* kFileName = "keyframes.sqlite";
 
+  static constexpr const char* kLockFile = "writer.lock";
+
   /// @brief Opens or creates the store in @p directory (created when missing, read-write only).
   /// A new store records @p shape; an existing one must have been made with the same shape,
   /// else ShapeMismatch names the first differing key with both values. Throws StoreError for
-  /// a file that is not a database or is corrupted.
+  /// a file that is not a database or is corrupted, and for a database that another writer
+  /// holds open (an exclusive lock on DIR/writer.lock, which names its PID; the kernel releases
+  /// it when that process ends, however it ends). Readers (kReadOnly) take no lock.
   KeyframeStore(const std::string& directory, const StoreShape& shape,
                 Mode mode = Mode::kReadWrite);
   ~KeyframeStore();
@@ -85,8 +89,16 @@ class KeyframeStore {
   uint32_t startSession();
   /// @brief Stores @p keyframe in one committed transaction and returns its id (also written
   /// into keyframe.id; keyframe.session is set to the current session). When this returns, the
-  /// keyframe survives a crash of the process.
+  /// keyframe survives a crash of the process. Inside begin() / commit() it is committed with
+  /// the transaction instead.
   uint64_t add(Keyframe& keyframe);
+  /// @brief Starts a transaction (BEGIN IMMEDIATE): add() and startSession() then take effect
+  /// at commit(), or not at all after rollback(). Throws StoreError.
+  void begin();
+  /// @brief Commits the transaction; on failure rolls it back and throws StoreError.
+  void commit();
+  /// @brief Rolls the transaction back (no-op without one); ids and session as before begin().
+  void rollback() noexcept;
 
   std::size_t size() const;
   /// @brief Every session with its keyframe count and stamps, in id order.
@@ -114,6 +126,10 @@ class KeyframeStore {
   StoreShape shape_;
   uint32_t session_ = 0;
   uint64_t next_id_ = 0;
+  bool in_transaction_ = false;
+  uint32_t session_at_begin_ = 0;
+  uint64_t next_id_at_begin_ = 0;
+  int lock_fd_ = -1;  ///< DIR/writer.lock, held with flock(LOCK_EX) by a writer
 };
 
 /// @brief Serialisation of a keyframe's features (used by the store; exposed for tests).
