@@ -12,12 +12,13 @@ ClosureGraph::ClosureGraph(const PoseGraphConfig& config, const OdometryNoise& n
   throwIfProblems(noise_.validate(), "odometry noise");
 }
 
-bool ClosureGraph::addKeyframe(uint64_t id, double stamp, const Eigen::Isometry3d& odometry_pose) {
+bool ClosureGraph::addKeyframe(uint64_t id, double stamp, const Eigen::Isometry3d& odometry_pose,
+                               double travelled) {
   if (has(id)) return false;
   const std::size_t node = graph_.addPose(odometry_pose);
   if (node > 0) {
     const Eigen::Isometry3d motion = graph_.odometryPose(node - 1).inverse() * odometry_pose;
-    graph_.addOdometryEdge(node - 1, node, odometryCovariance(motion, noise_));
+    graph_.addOdometryEdge(node - 1, node, odometryCovariance(motion, noise_, travelled));
   }
   nodes_[id] = node;
   stamps_.push_back(stamp);

@@ -153,8 +153,14 @@ std::vector<std::string> OdometryNoise::validate() const {
 }
 
 Covariance6 odometryCovariance(const Eigen::Isometry3d& motion, const OdometryNoise& noise) {
+  return odometryCovariance(motion, noise, 0.0);
+}
+
+Covariance6 odometryCovariance(const Eigen::Isometry3d& motion, const OdometryNoise& noise,
+                               double travelled) {
   throwIfProblems(noise.validate(), "odometry noise");
-  const double d = std::max(motion.translation().norm(), noise.min_distance);
+  const double d = std::max({motion.translation().norm(), noise.min_distance,
+                             std::isfinite(travelled) ? travelled : 0.0});
   Covariance6 c = Covariance6::Zero();
   c.diagonal().head<3>().setConstant(noise.translation_std * noise.translation_std * d);
   c.diagonal().tail<3>().setConstant(noise.rotation_std * noise.rotation_std * d);

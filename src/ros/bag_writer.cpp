@@ -2,7 +2,7 @@
 
 #include <stdexcept>
 
-#include <geometry_msgs/PoseWithCovarianceStamped.h>
+#include <nav_msgs/Odometry.h>
 #include <rosbag/bag.h>
 #include <std_msgs/String.h>
 #include <tf2_msgs/TFMessage.h>
@@ -110,11 +110,12 @@ void BagWriter::writeTransform(const std::string& topic, double stamp, const std
 }
 
 void BagWriter::writeOdometry(const std::string& topic, double stamp, const std::string& frame,
-                              const Eigen::Isometry3d& pose,
+                              const std::string& child, const Eigen::Isometry3d& pose,
                               const Eigen::Matrix<double, 6, 1>& variances) {
-  geometry_msgs::PoseWithCovarianceStamped msg;
+  nav_msgs::Odometry msg;
   msg.header.stamp = rosTime(stamp);
   msg.header.frame_id = frame;
+  msg.child_frame_id = child;
   msg.pose.pose = poseMsg(pose);
   for (int k = 0; k < 6; ++k) msg.pose.covariance[static_cast<std::size_t>(k * 7)] = variances[k];
   bag_->write(topic, msg.header.stamp, msg);

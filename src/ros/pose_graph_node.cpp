@@ -1,6 +1,8 @@
 // The reference pose-graph backend as a ROS node: subscribes to the detector's loop_closures
 // (one LoopClosureArray per processed scan), gives every stored keyframe a node at its
-// odometry pose (tf: odom_frame <- the scan's frame at the scan's stamp), adds each closure as a
+// odometry pose (tf: odom_frame <- the scan's frame at the scan's stamp; or, with
+// odometry_topic, the nav_msgs/Odometry there interpolated to the scan's stamp, moved from its
+// child_frame_id to the scan's frame by tf when the two differ), adds each closure as a
 // loop edge, solves after each scan that brought closures, and publishes the corrected
 // trajectory (nav_msgs/Path `path`, in map_frame) beside the uncorrected one (`odometry_path`,
 // the keyframes' odometry poses in odom_frame) and the map -> odom transform on tf. The
@@ -8,12 +10,21 @@
 //
 // Parameters (private): odom_frame ("odom"), map_frame ("map"), tf_timeout (s, 0.2),
 // publish_tf (true), loop_loss ("cauchy" | "huber" | "none"), loss_scale (3.5),
-// odometry_noise (m per sqrt(m), 0.02), odometry_rotation_noise (rad per sqrt(m), 0.002).
+// odometry_noise (m per sqrt(m), 0.02), odometry_rotation_noise (rad per sqrt(m), 0.002),
+// odometry_topic ("" = tf), odometry_tolerance (s, 0.1: how far from the scan's stamp an
+// odometry message may be).
+#include <algorithm>
 #include <cmath>
+#include <deque>
+#include <iterator>
+#include <map>
 #include <memory>
+#include <optional>
 #include <string>
+#include <utility>
 
 #include <geometry_msgs/TransformStamped.h>
+#include <nav_msgs/Odometry.h>
 #include <nav_msgs/Path.h>
 #include <ros/ros.h>
 #include <tf2/exceptions.h>
@@ -36,12 +47,116 @@ class PoseGraphNode {
     pnh.param<std::string>("map_frame", map_frame_, "map");
     pnh.param("tf_timeout", tf_timeout_, 0.2);
     pnh.param("publish_tf", publish_tf_, true);
+    pnh.param<std::string>("odometry_topic", odometry_topic_, "");
+    pnh.param("odometry_tolerance", odometry_tolerance_, 0.1);
     path_pub_ = nh.advertise<nav_msgs::Path>("path", 1, true);
     odometry_path_pub_ = nh.advertise<nav_msgs::Path>("odometry_path", 1, true);
+    if (!odometry_topic_.empty()) {
+      odometry_sub_ = nh.subscribe(odometry_topic_, 1000, &PoseGraphNode::onOdometry, this);
+    }
     sub_ = nh.subscribe("loop_closures", 100, &PoseGraphNode::onClosures, this);
+    ROS_INFO("pose_graph: keyframe poses from %s",
+             odometry_topic_.empty() ? ("tf (" + odom_frame_ + ")").c_str()
+                                     : (odometry_topic_ + " (nav_msgs/Odometry)").c_str());
   }
 
  private:
+  struct OdometrySample {
+    double stamp = 0.0;
+    Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  ///< child in the odometry frame
+    std::string child;
+    double travelled = 0.0;  ///< metres along the odometry since the first sample
+  };
+
+  /// A keyframe's odometry pose and the metres the odometry travelled up to it (0 from tf).
+  struct KeyframePose {
+    Eigen::Isometry3d pose;
+    double travelled = 0.0;
+  };
+
+  void onOdometry(const nav_msgs::Odometry& msg) {
+    OdometrySample s;
+    s.stamp = msg.header.stamp.toSec();
+    const auto& p = msg.pose.pose;
+    s.pose.translation() = Eigen::Vector3d(p.position.x, p.position.y, p.position.z);
+    Eigen::Quaterniond q(p.orientation.w, p.orientation.x, p.orientation.y, p.orientation.z);
+    if (!(q.norm() > 0.5)) {
+      ROS_WARN_THROTTLE(5.0, "pose_graph: odometry at %.3f has no valid orientation: left out",
+                        s.stamp);
+      return;
+    }
+    s.pose.linear() = q.normalized().toRotationMatrix();
+    s.child = msg.child_frame_id;
+    // Out of order (a bag played again): start over.
+    if (!odometry_.empty() && s.stamp < odometry_.back().stamp) odometry_.clear();
+    if (!odometry_.empty()) {
+      s.travelled = odometry_.back().travelled +
+                    (s.pose.translation() - odometry_.back().pose.translation()).norm();
+    }
+    odometry_.push_back(std::move(s));
+    while (odometry_.size() > kOdometryKept) odometry_.pop_front();
+  }
+
+  /// The odometry pose at @p stamp: interpolated between the samples around it when both are
+  /// within the tolerance, else the nearer one within it.
+  std::optional<OdometrySample> odometryAt(double stamp) const {
+    auto after = std::lower_bound(odometry_.begin(), odometry_.end(), stamp,
+                                  [](const OdometrySample& s, double t) { return s.stamp < t; });
+    const OdometrySample* next = after != odometry_.end() ? &*after : nullptr;
+    const OdometrySample* prev = after != odometry_.begin() ? &*std::prev(after) : nullptr;
+    const double tol = odometry_tolerance_;
+    const bool next_ok = next != nullptr && next->stamp - stamp <= tol;
+    const bool prev_ok = prev != nullptr && stamp - prev->stamp <= tol;
+    if (next_ok && prev_ok && next->stamp > prev->stamp) {
+      const double a = (stamp - prev->stamp) / (next->stamp - prev->stamp);
+      OdometrySample s = *next;
+      s.stamp = stamp;
+      s.pose.translation() = (1.0 - a) * prev->pose.translation() + a * next->pose.translation();
+      s.pose.linear() = Eigen::Quaterniond(prev->pose.linear())
+                            .slerp(a, Eigen::Quaterniond(next->pose.linear()))
+                            .toRotationMatrix();
+      s.travelled = (1.0 - a) * prev->travelled + a * next->travelled;
+      return s;
+    }
+    if (next_ok && (!prev_ok || next->stamp - stamp < stamp - prev->stamp)) return *next;
+    if (prev_ok) return *prev;
+    return std::nullopt;
+  }
+
+  /// The pose of the scan's frame in the odometry frame, or nullopt (warned and counted).
+  std::optional<KeyframePose> keyframePose(const std_msgs::Header& header) {
+    try {
+      if (odometry_topic_.empty()) {
+        const geometry_msgs::TransformStamped t = buffer_.lookupTransform(
+            odom_frame_, header.frame_id, header.stamp, ros::Duration(tf_timeout_));
+        return KeyframePose{ilc::fromTransformMsg(t.transform), 0.0};
+      }
+      const std::optional<OdometrySample> s = odometryAt(header.stamp.toSec());
+      if (!s) {
+        throw tf2::LookupException("no " + odometry_topic_ + " message within " +
+                                   std::to_string(odometry_tolerance_) + " s");
+      }
+      if (s->child.empty() || s->child == header.frame_id) {
+        return KeyframePose{s->pose, s->travelled};
+      }
+      // The odometry of the robot's base: the sensor's mounting from tf (static).
+      const auto key = std::make_pair(s->child, header.frame_id);
+      auto it = extrinsics_.find(key);
+      if (it == extrinsics_.end()) {
+        const geometry_msgs::TransformStamped t = buffer_.lookupTransform(
+            s->child, header.frame_id, ros::Time(0), ros::Duration(tf_timeout_));
+        it = extrinsics_.emplace(key, ilc::fromTransformMsg(t.transform)).first;
+      }
+      return KeyframePose{s->pose * it->second, s->travelled};
+    } catch (const tf2::TransformException& e) {
+      ++no_pose_;
+      ROS_WARN_THROTTLE(5.0,
+                        "pose_graph: no pose of '%s' at %.3f (%s); keyframe left out (%zu so far)",
+                        header.frame_id.c_str(), header.stamp.toSec(), e.what(), no_pose_);
+      return std::nullopt;
+    }
+  }
+
   void onClosures(const intensity_loop_closure::LoopClosureArray& msg) {
     // Bad input is counted and reported; the node keeps what it has and goes on.
     try {
@@ -55,19 +170,15 @@ class PoseGraphNode {
 
   void handle(const intensity_loop_closure::LoopClosureArray& msg) {
     if (msg.inserted) {
-      try {
-        const geometry_msgs::TransformStamped t = buffer_.lookupTransform(
-            odom_frame_, msg.header.frame_id, msg.header.stamp, ros::Duration(tf_timeout_));
-        graph_.addKeyframe(msg.query_id, msg.header.stamp.toSec(),
-                           ilc::fromTransformMsg(t.transform));
-      } catch (const tf2::TransformException& e) {
-        ++no_pose_;
-        ROS_WARN_THROTTLE(5.0,
-                          "pose_graph: no pose of '%s' in '%s' at %.3f (%s); keyframe %lu "
-                          "left out (%zu so far)",
-                          msg.header.frame_id.c_str(), odom_frame_.c_str(),
-                          msg.header.stamp.toSec(), e.what(),
-                          static_cast<unsigned long>(msg.query_id), no_pose_);
+      const std::optional<KeyframePose> k = keyframePose(msg.header);
+      if (k) {
+        // The odometry edge's covariance grows with the path the odometry integrated since
+        // the previous keyframe, not only with the straight line between the two.
+        const double travelled =
+            last_travelled_ ? std::max(0.0, k->travelled - *last_travelled_) : 0.0;
+        if (graph_.addKeyframe(msg.query_id, msg.header.stamp.toSec(), k->pose, travelled)) {
+          last_travelled_ = k->travelled;
+        }
       }
     }
     bool added = false;
@@ -133,6 +244,13 @@ class PoseGraphNode {
   ros::Publisher path_pub_;
   ros::Publisher odometry_path_pub_;
   ros::Subscriber sub_;
+  ros::Subscriber odometry_sub_;
+  static constexpr std::size_t kOdometryKept = 20000;  ///< samples (over 3 min at 100 Hz)
+  std::deque<OdometrySample> odometry_;
+  std::map<std::pair<std::string, std::string>, Eigen::Isometry3d> extrinsics_;
+  std::string odometry_topic_;
+  double odometry_tolerance_ = 0.1;
+  std::optional<double> last_travelled_;
   std::string odom_frame_, map_frame_;
   double tf_timeout_ = 0.2;
   bool publish_tf_ = true;

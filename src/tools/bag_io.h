@@ -55,8 +55,9 @@ class SimulationBag {
   virtual void writeTransform(const std::string& topic, double stamp, const std::string& parent,
                               const std::string& child, const Eigen::Isometry3d& pose) = 0;
   /// @param variances x y z (m^2) and roll pitch yaw (rad^2) of the pose covariance
+  /// @param child the frame whose pose it is (nav_msgs/Odometry child_frame_id)
   virtual void writeOdometry(const std::string& topic, double stamp, const std::string& frame,
-                             const Eigen::Isometry3d& pose,
+                             const std::string& child, const Eigen::Isometry3d& pose,
                              const Eigen::Matrix<double, 6, 1>& variances) = 0;
   virtual void writeString(const std::string& topic, double stamp, const std::string& text) = 0;
   virtual void close() = 0;

@@ -29,9 +29,9 @@ class RosSimulationBag : public SimulationBag {
     writer_.writeTransform(topic, stamp, parent, child, pose);
   }
   void writeOdometry(const std::string& topic, double stamp, const std::string& frame,
-                     const Eigen::Isometry3d& pose,
+                     const std::string& child, const Eigen::Isometry3d& pose,
                      const Eigen::Matrix<double, 6, 1>& variances) override {
-    writer_.writeOdometry(topic, stamp, frame, pose, variances);
+    writer_.writeOdometry(topic, stamp, frame, child, pose, variances);
   }
   void writeString(const std::string& topic, double stamp, const std::string& text) override {
     writer_.writeString(topic, stamp, text);

@@ -118,7 +118,7 @@ void runSimulate(const SimulateOptions& o) {
     if (bag) {
       bag->writeTransform("/tf", cloud.stamp, "odom", lidar.frame_id, pose);
       bag->writeCloud(lidar.topic, cloud);
-      bag->writeOdometry("/odometry/noisy", cloud.stamp, "odom", odo, variances);
+      bag->writeOdometry("/odometry/noisy", cloud.stamp, "odom", lidar.frame_id, odo, variances);
       for (int j = 1; j < kTfPerScan; ++j) {
         const double t = scan.stamp + period * j / kTfPerScan;
         bag->writeTransform("/tf", t, "odom", lidar.frame_id, seq.poseAt(t));

@@ -460,6 +460,11 @@ TEST(PoseGraph, OdometryCovarianceGrowsWithTheDistanceAndHasAFloor) {
   const Covariance6 still = odometryCovariance(pose(0.0, 0.0, 0.0, 0.5), noise);
   EXPECT_NEAR(still(0, 0), 0.02 * 0.02 * 0.1, 1e-15);
   EXPECT_NEAR(still(5, 5), 0.002 * 0.002 * 0.1, 1e-15);
+  // Around a block back to the same street: the path length counts, never less than the line.
+  const Covariance6 around = odometryCovariance(pose(3.0, 4.0, 0.0, 0.3), noise, 400.0);
+  EXPECT_NEAR(around(0, 0), 0.02 * 0.02 * 400.0, 1e-12);
+  EXPECT_NEAR(around(5, 5), 0.002 * 0.002 * 400.0, 1e-15);
+  EXPECT_NEAR(odometryCovariance(pose(3.0, 4.0, 0.0, 0.3), noise, 1.0)(0, 0), c(0, 0), 1e-15);
   EXPECT_THROW(odometryCovariance(pose(1.0, 0.0, 0.0, 0.0), OdometryNoise{0.0, 0.002, 0.1}),
                std::invalid_argument);
   EXPECT_EQ(OdometryNoise{}.validate().size(), 0u);

@@ -7,7 +7,7 @@
 #include <cmath>
 #include <filesystem>
 
-#include <geometry_msgs/PoseWithCovarianceStamped.h>
+#include <nav_msgs/Odometry.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 #include <std_msgs/String.h>
@@ -146,7 +146,8 @@ TEST(BagWriter, WritesASequenceThatRosbagReadsBack) {
       bag.writeTransform("/tf", cloud.stamp, "odom", "os_sensor", seq.poseAt(cloud.stamp));
       bag.writeCloud(seq.lidar().topic, cloud);
       Eigen::Matrix<double, 6, 1> var = Eigen::Matrix<double, 6, 1>::Constant(1e-4);
-      bag.writeOdometry("/odometry/noisy", cloud.stamp, "odom", seq.poseAt(cloud.stamp), var);
+      bag.writeOdometry("/odometry/noisy", cloud.stamp, "odom", "os_sensor",
+                        seq.poseAt(cloud.stamp), var);
     }
     EXPECT_EQ(bag.messageCount(), 1U + 3U * 4U);
     bag.close();
@@ -171,7 +172,12 @@ TEST(BagWriter, WritesASequenceThatRosbagReadsBack) {
       EXPECT_NEAR(t->transforms[0].transform.translation.z, p.z(), 1e-6);
       ++tf;
     }
-    if (m.instantiate<geometry_msgs::PoseWithCovarianceStamped>()) ++odom;
+    if (const auto o = m.instantiate<nav_msgs::Odometry>()) {
+      EXPECT_EQ(o->header.frame_id, "odom");
+      EXPECT_EQ(o->child_frame_id, "os_sensor");
+      EXPECT_EQ(o->pose.covariance[0], 1e-4);
+      ++odom;
+    }
   }
   EXPECT_EQ(tf, 4);
   EXPECT_EQ(odom, 4);

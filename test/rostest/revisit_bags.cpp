@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "intensity_loop_closure/ros/bag_writer.h"
+#include "intensity_loop_closure/sim/sim_odometry.h"
 #include "intensity_loop_closure/sim/sim_output.h"
 #include "intensity_loop_closure/sim/sim_sequence.h"
 
@@ -11,10 +12,28 @@ namespace ilc {
 namespace test {
 namespace {
 
+/// Odometry-only messages for @p odometry[from .. to), evenly in (@p t_from, @p t_to): the
+/// drive between the two bags, so that a backend integrates its length.
+void writeGap(BagWriter& bag, const std::vector<Eigen::Isometry3d>& odometry, std::size_t from,
+              std::size_t to, double t_from, double t_to, const std::string& odom,
+              const std::string& child) {
+  const Eigen::Matrix<double, 6, 1> variances = Eigen::Matrix<double, 6, 1>::Constant(1e-4);
+  for (std::size_t k = from; k < to; ++k) {
+    const double a = static_cast<double>(k - from + 1) / static_cast<double>(to - from + 1);
+    bag.writeOdometry("/odometry/noisy", t_from + a * (t_to - t_from), odom, child, odometry[k],
+                      variances);
+  }
+}
+
 void writePart(SequenceSimulator& seq, std::size_t begin, std::size_t count, double first_stamp,
-               const std::string& odom, const Eigen::Isometry3d& origin, SimulatedBag& out) {
+               const std::string& odom, const Eigen::Isometry3d& origin,
+               const std::vector<Eigen::Isometry3d>* odometry, SimulatedBag& out,
+               std::size_t gap_from = 0, double gap_start = 0.0) {
   const LidarConfig& lidar = seq.lidar();
   BagWriter bag(out.path);
+  if (odometry != nullptr && gap_from < begin) {
+    writeGap(bag, *odometry, gap_from, begin, gap_start, first_stamp, odom, lidar.frame_id);
+  }
   SimScan scan;
   for (std::size_t i = 0; i < count; ++i) {
     const std::size_t k = begin + i;
@@ -25,6 +44,14 @@ void writePart(SequenceSimulator& seq, std::size_t begin, std::size_t count, dou
     cloud.stamp = first_stamp + 0.1 * static_cast<double>(i);
     bag.writeTransform("/tf", cloud.stamp, odom, lidar.frame_id, pose);
     bag.writeCloud(lidar.topic, cloud);
+    if (odometry != nullptr) {
+      const double var_t = 1e-4, var_r = 3e-6;
+      Eigen::Matrix<double, 6, 1> variances;
+      variances << var_t, var_t, var_t, var_r, var_r, var_r;
+      const Eigen::Isometry3d& odo = (*odometry)[k];
+      bag.writeOdometry("/odometry/noisy", cloud.stamp, odom, lidar.frame_id, odo, variances);
+      out.odometry.push_back(odo);
+    }
     out.stamps.push_back(cloud.stamp);
     out.poses.push_back(pose);
     out.scan_indices.push_back(k);
@@ -49,10 +76,27 @@ RevisitBags writeRevisitBags(const std::string& dir, const RevisitSpec& spec) {
   const double t0 = config.start_time;
   // odom starts where the drive starts, as an odometry frame does.
   const Eigen::Isometry3d origin = seq.poseAt(seq.scanStamp(spec.first_begin));
-  writePart(seq, spec.first_begin, spec.first_count, t0, bags.odom_frame, origin, bags.first);
+  // The odometry of every scan of the drive, from the first bag's first scan on (odom frame).
+  std::vector<Eigen::Isometry3d> odometry;
+  if (spec.odometry_noise > 0.0) {
+    OdometryNoiseConfig on;
+    on.translation = spec.odometry_noise;
+    on.rotation_deg = 5.0 * spec.odometry_noise;
+    on.tilt_deg = spec.odometry_noise;
+    NoisyOdometry noisy(on);
+    odometry.resize(seq.scanCount(), Eigen::Isometry3d::Identity());
+    for (std::size_t k = spec.first_begin; k < seq.scanCount(); ++k) {
+      odometry[k] = noisy.next(origin.inverse() * seq.poseAt(seq.scanStamp(k)));
+    }
+  }
+  const std::vector<Eigen::Isometry3d>* odo = odometry.empty() ? nullptr : &odometry;
+  writePart(seq, spec.first_begin, spec.first_count, t0, bags.odom_frame, origin, odo, bags.first);
   // The second part follows the first 1 s after its last scan.
   const double t1 = t0 + 0.1 * static_cast<double>(spec.first_count) + 1.0;
-  writePart(seq, spec.second_begin, spec.second_count, t1, bags.odom_frame, origin, bags.second);
+  // With odometry, the second bag starts with the odometry of the drive in between (in the
+  // second between the bags), as a robot's odometry node would have published it.
+  writePart(seq, spec.second_begin, spec.second_count, t1, bags.odom_frame, origin, odo,
+            bags.second, spec.first_begin + spec.first_count, bags.first.stamps.back());
   return bags;
 }
 

@@ -21,14 +21,20 @@ struct RevisitSpec {
   std::size_t first_begin = 0, first_count = 30;      ///< scans 0-29: 30 m of the first street
   std::size_t second_begin = 480, second_count = 30;  ///< scans 480-509: the same street again
   bool motion_distortion = false;  ///< off: the ground truth is the pose of the whole scan
+  /// > 0: the bags also carry a drifting odometry of the sensor frame on /odometry/noisy
+  /// (nav_msgs/Odometry in odom), the simulator's model with this translation noise (m per
+  /// sqrt(m); yaw 5x in degrees, as `ilc simulate --odometry-noise`), accumulated over every
+  /// scan of the drive, also the ones between the two bags.
+  double odometry_noise = 0.0;
 };
 
 /// @brief One bag and the ground truth of its scans, in order.
 struct SimulatedBag {
   std::string path;
-  std::vector<double> stamps;             ///< seconds, header.stamp of each cloud
-  std::vector<Eigen::Isometry3d> poses;   ///< sensor frame in odom at each stamp
-  std::vector<std::size_t> scan_indices;  ///< index of each scan in the simulated drive
+  std::vector<double> stamps;               ///< seconds, header.stamp of each cloud
+  std::vector<Eigen::Isometry3d> poses;     ///< sensor frame in odom at each stamp
+  std::vector<std::size_t> scan_indices;    ///< index of each scan in the simulated drive
+  std::vector<Eigen::Isometry3d> odometry;  ///< drifting odometry at each stamp (when written)
 };
 
 struct RevisitBags {

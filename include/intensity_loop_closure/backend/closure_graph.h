@@ -34,9 +34,11 @@ class ClosureGraph {
 
   /// @brief Adds keyframe @p id (any order of ids; stamps in seconds) at @p odometry_pose
   /// (metres, odometry frame), with an odometry edge from the previous keyframe whose
-  /// covariance grows with the distance between them (odometryCovariance()). Returns false and
-  /// changes nothing when @p id is already in the graph.
-  bool addKeyframe(uint64_t id, double stamp, const Eigen::Isometry3d& odometry_pose);
+  /// covariance grows with the distance between them (odometryCovariance()), or with
+  /// @p travelled (metres the odometry integrated since the previous keyframe) when that is
+  /// longer. Returns false and changes nothing when @p id is already in the graph.
+  bool addKeyframe(uint64_t id, double stamp, const Eigen::Isometry3d& odometry_pose,
+                   double travelled = 0.0);
   /// @brief Adds the loop closure @p match_T_query (pose of the query in the match frame) with
   /// its @p covariance over (x, y, z, roll, pitch, yaw). Returns false (counted) when either
   /// keyframe is not in the graph, e.g. a match from a previous session. Throws

@@ -91,6 +91,11 @@ struct OdometryNoise {
 /// with d = max(|translation of motion|, min_distance) in metres. Throws std::invalid_argument
 /// for an invalid @p noise.
 Covariance6 odometryCovariance(const Eigen::Isometry3d& motion, const OdometryNoise& noise = {});
+/// @brief The same with d = max(@p travelled, |translation of motion|, min_distance): the
+/// distance the odometry integrated over (a path longer than the straight line between the two
+/// poses, e.g. around a block back to the same street, drifts by its length).
+Covariance6 odometryCovariance(const Eigen::Isometry3d& motion, const OdometryNoise& noise,
+                               double travelled);
 
 /// @brief What one optimise() did.
 struct PoseGraphSummary {

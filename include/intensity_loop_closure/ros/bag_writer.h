@@ -2,7 +2,7 @@
 /// @file bag_writer.h
 /// @brief Writing simulated sequences as ROS 1 bags (rosbag::Bag, no roscore): point clouds as
 /// sensor_msgs/PointCloud2 on the driver's topic, ground truth on /tf (tf2_msgs/TFMessage),
-/// noisy odometry (geometry_msgs/PoseWithCovarianceStamped: nav_msgs is not installed here) and
+/// noisy odometry (nav_msgs/Odometry) and
 /// strings such as the Ouster metadata.
 
 #include <cstddef>
@@ -43,10 +43,11 @@ class BagWriter {
   /// @brief A /tf message with one transform parent -> child (child frame in the parent frame).
   void writeTransform(const std::string& topic, double stamp, const std::string& parent,
                       const std::string& child, const Eigen::Isometry3d& pose);
-  /// @brief An odometry pose of @p child in @p frame with a diagonal covariance (x y z roll pitch
-  /// yaw variances, m^2 and rad^2).
+  /// @brief A nav_msgs/Odometry: the pose of @p child in @p frame with a diagonal covariance (x y
+  /// z roll pitch yaw variances, m^2 and rad^2); no twist.
   void writeOdometry(const std::string& topic, double stamp, const std::string& frame,
-                     const Eigen::Isometry3d& pose, const Eigen::Matrix<double, 6, 1>& variances);
+                     const std::string& child, const Eigen::Isometry3d& pose,
+                     const Eigen::Matrix<double, 6, 1>& variances);
   /// @brief A std_msgs/String (e.g. /os_node/metadata).
   void writeString(const std::string& topic, double stamp, const std::string& text);
   /// @brief Closes the bag (also done by the destructor).
