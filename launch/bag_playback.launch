@@ -21,6 +21,8 @@
        doc="rviz configuration file"/>
   <arg name="backend" default="true"
        doc="Start the reference pose-graph backend (pose_graph_node: path and map -> odom from the closures and the bag's tf in fixed_frame)"/>
+  <arg name="odometry_topic" default=""
+       doc="The backend's keyframe poses from this nav_msgs/Odometry topic (e.g. /odometry/noisy of the simulated bags) instead of tf"/>
 
   <param name="/use_sim_time" value="true"/>
 
@@ -39,6 +41,7 @@
   <node if="$(arg backend)" pkg="intensity_loop_closure" type="pose_graph_node" name="pose_graph"
         output="screen">
     <param name="odom_frame" value="$(arg fixed_frame)"/>
+    <param name="odometry_topic" value="$(arg odometry_topic)"/>
   </node>
 
   <node unless="$(arg keep_alive)" pkg="rosbag" type="play" name="player" output="screen"
