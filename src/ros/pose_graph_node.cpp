@@ -12,7 +12,8 @@
 // publish_tf (true), loop_loss ("cauchy" | "huber" | "none"), loss_scale (3.5),
 // odometry_noise (m per sqrt(m), 0.02), odometry_rotation_noise (rad per sqrt(m), 0.002),
 // odometry_topic ("" = tf), odometry_tolerance (s, 0.1: how far from the scan's stamp an
-// odometry message may be).
+// odometry message may be). With odometry_topic a scan newer than the newest odometry waits
+// for it, at most tf_timeout.
 #include <algorithm>
 #include <cmath>
 #include <deque>
@@ -53,6 +54,10 @@ class PoseGraphNode {
     odometry_path_pub_ = nh.advertise<nav_msgs::Path>("odometry_path", 1, true);
     if (!odometry_topic_.empty()) {
       odometry_sub_ = nh.subscribe(odometry_topic_, 1000, &PoseGraphNode::onOdometry, this);
+      // Scans still waiting for odometry after tf_timeout go on with the nearest within the
+      // tolerance (or are left out, counted).
+      wait_timer_ = nh.createWallTimer(ros::WallDuration(0.05),
+                                       [this](const ros::WallTimerEvent&) { flushWaiting(); });
     }
     sub_ = nh.subscribe("loop_closures", 100, &PoseGraphNode::onClosures, this);
     ROS_INFO("pose_graph: keyframe poses from %s",
@@ -95,6 +100,7 @@ class PoseGraphNode {
     }
     odometry_.push_back(std::move(s));
     while (odometry_.size() > kOdometryKept) odometry_.pop_front();
+    flushWaiting();
   }
 
   /// The odometry pose at @p stamp: interpolated between the samples around it when both are
@@ -158,6 +164,30 @@ class PoseGraphNode {
   }
 
   void onClosures(const intensity_loop_closure::LoopClosureArray& msg) {
+    if (!odometry_topic_.empty()) {
+      // The odometry may lag behind the detector: a scan newer than the newest odometry waits
+      // (in order) for the message after it, at most tf_timeout.
+      waiting_.push_back({msg, ros::WallTime::now()});
+      flushWaiting();
+      return;
+    }
+    handleSafely(msg);
+  }
+
+  /// Handles the waiting scans, in order, as far as the odometry has caught up with them or
+  /// they have waited tf_timeout.
+  void flushWaiting() {
+    const ros::WallTime now = ros::WallTime::now();
+    while (!waiting_.empty()) {
+      const auto& [msg, since] = waiting_.front();
+      const bool covered = !odometry_.empty() && msg.header.stamp.toSec() <= odometry_.back().stamp;
+      if (!covered && (now - since).toSec() < tf_timeout_) return;
+      handleSafely(msg);
+      waiting_.pop_front();
+    }
+  }
+
+  void handleSafely(const intensity_loop_closure::LoopClosureArray& msg) {
     // Bad input is counted and reported; the node keeps what it has and goes on.
     try {
       handle(msg);
@@ -245,6 +275,8 @@ class PoseGraphNode {
   ros::Publisher odometry_path_pub_;
   ros::Subscriber sub_;
   ros::Subscriber odometry_sub_;
+  ros::WallTimer wait_timer_;
+  std::deque<std::pair<intensity_loop_closure::LoopClosureArray, ros::WallTime>> waiting_;
   static constexpr std::size_t kOdometryKept = 20000;  ///< samples (over 3 min at 100 Hz)
   std::deque<OdometrySample> odometry_;
   std::map<std::pair<std::string, std::string>, Eigen::Isometry3d> extrinsics_;
