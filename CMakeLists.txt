@@ -533,6 +533,10 @@ if(ILC_BUILD_FUZZERS)
   target_compile_options(fuzz_pointcloud2 PRIVATE -fsanitize=fuzzer)
   target_link_options(fuzz_pointcloud2 PRIVATE -fsanitize=fuzzer)
   target_link_libraries(fuzz_pointcloud2 ilc_ros)
+  add_executable(fuzz_decoders test/fuzz/fuzz_decoders.cpp)
+  target_compile_options(fuzz_decoders PRIVATE -fsanitize=fuzzer)
+  target_link_options(fuzz_decoders PRIVATE -fsanitize=fuzzer)
+  target_link_libraries(fuzz_decoders ilc_store)
 endif()
 
 install(TARGETS ${ILC_CORE_LIBRARIES} ilc_ros ilc_rosbag ilc_nodelet

@@ -45,15 +45,22 @@ void saveIndexSnapshot(const std::string& path, const std::vector<uint8_t>& payl
   saveEnvelope(path, kSnapshotMagic, kSnapshotVersion, payload);
 }
 
-IndexSnapshot readIndexSnapshot(const std::string& path) {
-  const std::vector<uint8_t> payload = loadEnvelope(path, kSnapshotMagic, kSnapshotVersion);
-  BinaryReader in(payload, "index snapshot '" + path + "'");
+IndexSnapshot decodeIndexSnapshot(const uint8_t* data, std::size_t size, const std::string& what) {
+  BinaryReader in(data, size, what);
   IndexSnapshot c;
   c.fingerprint = in.getString();
   c.covered = in.get<uint64_t>();
-  c.index = in.getVector<uint8_t>(payload.size());
+  c.index = in.getVector<uint8_t>(size);
   if (in.remaining() != 0) in.fail("trailing bytes");
   return c;
+}
+
+IndexSnapshot readIndexSnapshot(const std::string& path) {
+  const MappedFile file(path);
+  const std::string what = "index snapshot '" + path + "'";
+  const EnvelopeView view =
+      viewEnvelope(file.data(), file.size(), kSnapshotMagic, kSnapshotVersion, what);
+  return decodeIndexSnapshot(view.payload, view.size, what);
 }
 
 DatabaseReport inspectDatabase(const std::string& directory, bool verify,

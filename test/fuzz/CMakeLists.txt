@@ -25,3 +25,26 @@ target_compile_options(fuzz_pointcloud2 PRIVATE -g -O1 -fsanitize=fuzzer,address
   -fno-sanitize-recover=undefined)
 target_link_options(fuzz_pointcloud2 PRIVATE -fsanitize=fuzzer,address,undefined)
 target_link_libraries(fuzz_pointcloud2 ${OpenCV_LIBS} ${roscpp_serialization_LIBRARIES})
+
+# The decoders of what is read back from disk (keyframe rows, index snapshots, HBST trees, BoW
+# vocabularies).
+find_package(ZLIB REQUIRED)
+find_package(SQLite3 REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core features2d)
+find_package(Eigen3 REQUIRED)
+file(GLOB ILC_INDEX_SOURCES ${ILC}/src/index/hbst/*.cpp ${ILC}/src/index/bow/*.cpp)
+add_executable(fuzz_decoders
+  fuzz_decoders.cpp
+  ${ILC}/src/common/binary_io.cpp
+  ${ILC}/src/common/statistics.cpp
+  ${ILC}/src/features/descriptor_format.cpp
+  ${ILC}/src/store/keyframe_store.cpp
+  ${ILC}/src/store/database_snapshot.cpp
+  ${ILC_INDEX_SOURCES})
+target_include_directories(fuzz_decoders PRIVATE ${ILC}/include)
+target_include_directories(fuzz_decoders SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS}
+  ${EIGEN3_INCLUDE_DIRS})
+target_compile_options(fuzz_decoders PRIVATE -g -O1 -fsanitize=fuzzer,address,undefined
+  -fno-sanitize-recover=undefined)
+target_link_options(fuzz_decoders PRIVATE -fsanitize=fuzzer,address,undefined)
+target_link_libraries(fuzz_decoders ${OpenCV_LIBS} ZLIB::ZLIB SQLite::SQLite3)

@@ -31,8 +31,12 @@ std::vector<uint8_t> encodeIndexSnapshot(const std::string& fingerprint, uint64_
                                          const std::vector<uint8_t>& index);
 /// @brief Writes @p payload (encodeIndexSnapshot()) atomically with magic, version and CRC-32.
 void saveIndexSnapshot(const std::string& path, const std::vector<uint8_t>& payload);
-/// @brief Reads a snapshot file; throws FormatError / IoError for a damaged or missing one.
+/// @brief Reads a snapshot file (memory-mapped: the index bytes are copied once, out of the page
+/// cache); throws FormatError / IoError for a damaged or missing one.
 IndexSnapshot readIndexSnapshot(const std::string& path);
+/// @brief The parts of a snapshot payload (what encodeIndexSnapshot() made) at @p data; throws
+/// FormatError naming @p what for one that does not parse.
+IndexSnapshot decodeIndexSnapshot(const uint8_t* data, std::size_t size, const std::string& what);
 
 /// @brief Whether @p path names an existing file or directory.
 bool pathExists(const std::string& path);
