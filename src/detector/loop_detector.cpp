@@ -347,7 +347,7 @@ void LoopDetector::onPersistFailure(const StoreError& e, double stamp) {
   if (first || retry_interval_ > previous || retry_interval_ >= max_interval) {
     std::ostringstream line;
     line << e.what() << ". "
-         << std::min(held_.size() + (first ? 1 : 0),
+         << std::min(held_.size() + (first ? std::size_t{1} : std::size_t{0}),
                      static_cast<std::size_t>(config_.memory_fallback_keyframes))
          << " keyframes held in memory (at most " << config_.memory_fallback_keyframes
          << "), loop closure goes on; " << persist_failures_
