@@ -248,7 +248,7 @@ void LoopDetector::loadIndex() {
   if (!rebuild_reason.empty() && !config_.read_only && !keyframes_.empty()) {
     try {
       saveSnapshot();
-    } catch (const StoreError& e) {
+    } catch (const std::exception& e) {  // StoreError, or IoError from writing the file
       // A full disk must not stop the detector from starting: the index is in memory, and the
       // next snapshot (or the next start) writes it.
       warn(std::string("could not write the rebuilt index snapshot: ") + e.what());

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "command.h"
+#include "intensity_loop_closure/common/binary_io.h"
 #include "intensity_loop_closure/detector/loop_detector.h"
 #include "intensity_loop_closure/image/cloud_decoder.h"
 #include "intensity_loop_closure/image/panorama_builder.h"
@@ -386,6 +387,69 @@ TEST_F(DatabaseFullTest, FeaturesWithoutADescriptorPerKeypointAreRejectedAndNoth
   const cv::Mat stored = detector.keyframe(0).descriptors.clone();
   r.features.descriptors.setTo(0);
   EXPECT_EQ(cv::norm(detector.keyframe(0).descriptors, stored, cv::NORM_INF), 0.0);
+}
+
+TEST_F(DatabaseFullTest, ASnapshotThatCannotBeWrittenBacksOffAndNothingElseStops) {
+  // The snapshot's path is a folder: renaming the written file over it fails, every time,
+  // while SQLite takes every keyframe.
+  // A first run writes 10 keyframes and its snapshot; then the snapshot is replaced by a folder,
+  // so the next start must rebuild the index and cannot write it.
+  const std::string dir = test::makeTempDir("ilc_snapfail");
+  const std::size_t first = 10;
+  {
+    LoopDetector detector(config(dir));
+    for (std::size_t n = 0; n < first; ++n) detector.process(scan(n).view(), stamp(n));
+  }
+  const std::string snapshot = dir + "/" + LoopDetector::kSnapshotFile;
+  ASSERT_EQ(std::remove(snapshot.c_str()), 0);
+  ASSERT_EQ(::mkdir(snapshot.c_str(), 0755), 0);
+  std::vector<std::string> warnings;
+  LoopDetectorConfig c = config(dir);
+  c.snapshot_interval = 2;
+  const std::size_t total = 2 * kScans;
+  // The reference: one detector over the same scans, with the first run's as a first session.
+  std::vector<DetectionResult> want;
+  {
+    const std::string ref_dir = test::makeTempDir("ilc_snapfail_ref");
+    {
+      LoopDetector ref(config(ref_dir));
+      for (std::size_t n = 0; n < first; ++n) ref.process(scan(n).view(), stamp(n));
+    }
+    LoopDetector ref(config(ref_dir));
+    for (std::size_t n = 0; n < total; ++n) {
+      want.push_back(n < first ? DetectionResult{} : ref.process(scan(n).view(), stamp(n)));
+    }
+  }
+  {
+    // It starts: the rebuilt index is in memory, and one warning says it could not be written.
+    LoopDetector detector(c, {}, [&](const std::string& line) { warnings.push_back(line); });
+    ASSERT_FALSE(warnings.empty());
+    EXPECT_NE(warnings.front().find("could not write the rebuilt index snapshot"),
+              std::string::npos)
+        << warnings.front();
+    EXPECT_EQ(detector.size(), first);
+    for (std::size_t n = first; n < total; ++n) {
+      const DetectionResult r = detector.process(scan(n).view(), stamp(n));
+      ASSERT_TRUE(r.persisted) << "scan " << n;
+      expectSameClosures(r, want[n], n);
+    }
+    EXPECT_EQ(detector.status().snapshot_keyframes, 0U);
+    EXPECT_THROW(detector.saveSnapshot(), IoError);
+    std::size_t snapshot_lines = 0;
+    for (const auto& w : warnings) {
+      snapshot_lines += w.find("could not write the index snapshot") != std::string::npos;
+    }
+    // The case reached the snapshot's failure, and it backed off: with an attempt every 2
+    // keyframes, 25 attempts in 50 keyframes; backing off 2, 4, 8, ... intervals, at most 5
+    // (and the explicit save above).
+    ASSERT_GE(snapshot_lines, 1U) << "no snapshot was attempted";
+    EXPECT_LE(snapshot_lines, 6U);
+    std::printf("[ measured ] %zu failed periodic snapshots in %zu keyframes\n", snapshot_lines,
+                total - first);
+  }
+  KeyframeStore store(dir, {}, KeyframeStore::Mode::kReadOnly);
+  EXPECT_EQ(store.size(), total);
+  EXPECT_TRUE(store.verify().problems.empty());
 }
 
 TEST_F(DatabaseFullTest, BeyondTheMemoryBoundScansAreQueriedButNotKept) {

@@ -192,8 +192,8 @@ class LoopDetector {
   DetectionResult compare(const PointView& scan, double stamp, uint64_t match_id);
 
   /// @brief Writes the held keyframes and the index snapshot now and waits for it (no-op in
-  /// memory or read-only mode). Throws StoreError when keyframes stay held or the snapshot
-  /// cannot be written. The periodic snapshots of process() are written on a background thread.
+  /// memory or read-only mode). Throws StoreError when keyframes stay held, IoError when the
+  /// snapshot cannot be written. The periodic snapshots of process() are written on a background thread.
   void saveSnapshot();
   /// @brief Writes the keyframes held in memory now, whatever the back-off; true when none is
   /// held afterwards.
