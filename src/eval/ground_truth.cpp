@@ -227,50 +227,62 @@ std::vector<StampedPose> readGroundTruth(const std::string& path, PoseFormat for
   return out;
 }
 
-PoseAssociation associatePoses(const std::vector<double>& stamps,
-                               std::vector<StampedPose> trajectory, double tolerance) {
+namespace {
+
+void checkTolerance(double tolerance) {
   if (!(tolerance >= 0.0) || !std::isfinite(tolerance))
     throw std::invalid_argument("stamp tolerance = " + std::to_string(tolerance) +
                                 " is not allowed (seconds, finite and >= 0)");
+}
+
+}  // namespace
+
+std::optional<Eigen::Isometry3d> associatePose(const std::vector<StampedPose>& sorted, double t,
+                                               double tolerance, PoseAssociation& counts) {
+  checkTolerance(tolerance);
+  // First pose at or after t, and the one before it.
+  const auto after =
+      std::lower_bound(sorted.begin(), sorted.end(), t,
+                       [](const StampedPose& p, double stamp) { return p.stamp < stamp; });
+  const StampedPose* b = after != sorted.end() ? &*after : nullptr;
+  const StampedPose* a = after != sorted.begin() ? &*(after - 1) : nullptr;
+  const double da = a ? t - a->stamp : std::numeric_limits<double>::infinity();
+  const double db = b ? b->stamp - t : std::numeric_limits<double>::infinity();
+  std::optional<Eigen::Isometry3d> pose;
+  double offset = 0.0;
+  if (std::min(da, db) <= kExactSeconds) {
+    pose = da <= db ? a->pose : b->pose;
+    offset = std::min(da, db);
+    ++counts.exact;
+  } else if (da <= tolerance && db <= tolerance) {
+    const double s = da / (da + db);
+    Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
+    p.translation() = (1.0 - s) * a->pose.translation() + s * b->pose.translation();
+    const Eigen::Quaterniond qa(a->pose.linear()), qb(b->pose.linear());
+    p.linear() = qa.slerp(s, qb).toRotationMatrix();
+    pose = p;
+    offset = std::max(da, db);
+    ++counts.interpolated;
+  } else if (std::min(da, db) <= tolerance) {
+    pose = da <= db ? a->pose : b->pose;
+    offset = std::min(da, db);
+    ++counts.nearest;
+  } else {
+    ++counts.missing;
+  }
+  if (pose) counts.max_offset = std::max(counts.max_offset, offset);
+  return pose;
+}
+
+PoseAssociation associatePoses(const std::vector<double>& stamps,
+                               std::vector<StampedPose> trajectory, double tolerance) {
+  checkTolerance(tolerance);
   const auto earlier = [](const StampedPose& a, const StampedPose& b) { return a.stamp < b.stamp; };
   if (!std::is_sorted(trajectory.begin(), trajectory.end(), earlier))
     std::stable_sort(trajectory.begin(), trajectory.end(), earlier);
   PoseAssociation out;
   out.poses.reserve(stamps.size());
-  for (const double t : stamps) {
-    // First pose at or after t, and the one before it.
-    const auto after =
-        std::lower_bound(trajectory.begin(), trajectory.end(), t,
-                         [](const StampedPose& p, double stamp) { return p.stamp < stamp; });
-    const StampedPose* b = after != trajectory.end() ? &*after : nullptr;
-    const StampedPose* a = after != trajectory.begin() ? &*(after - 1) : nullptr;
-    const double da = a ? t - a->stamp : std::numeric_limits<double>::infinity();
-    const double db = b ? b->stamp - t : std::numeric_limits<double>::infinity();
-    std::optional<Eigen::Isometry3d> pose;
-    double offset = 0.0;
-    if (std::min(da, db) <= kExactSeconds) {
-      pose = da <= db ? a->pose : b->pose;
-      offset = std::min(da, db);
-      ++out.exact;
-    } else if (da <= tolerance && db <= tolerance) {
-      const double s = da / (da + db);
-      Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
-      p.translation() = (1.0 - s) * a->pose.translation() + s * b->pose.translation();
-      const Eigen::Quaterniond qa(a->pose.linear()), qb(b->pose.linear());
-      p.linear() = qa.slerp(s, qb).toRotationMatrix();
-      pose = p;
-      offset = std::max(da, db);
-      ++out.interpolated;
-    } else if (std::min(da, db) <= tolerance) {
-      pose = da <= db ? a->pose : b->pose;
-      offset = std::min(da, db);
-      ++out.nearest;
-    } else {
-      ++out.missing;
-    }
-    if (pose) out.max_offset = std::max(out.max_offset, offset);
-    out.poses.push_back(pose);
-  }
+  for (const double t : stamps) out.poses.push_back(associatePose(trajectory, t, tolerance, out));
   return out;
 }
 

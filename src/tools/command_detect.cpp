@@ -23,6 +23,7 @@
 #include "intensity_loop_closure/detector/loop_detector.h"
 #include "intensity_loop_closure/eval/ground_truth.h"
 #include "intensity_loop_closure/io/config_yaml.h"
+#include "intensity_loop_closure/sim/sim_output.h"
 
 namespace ilc {
 namespace tools {
@@ -54,15 +55,13 @@ void writePose(std::ostream& out, const Eigen::Isometry3d& pose) {
 
 void writeTum(const std::string& path,
               const std::vector<std::pair<double, Eigen::Isometry3d>>& poses) {
-  std::ofstream out(path);
-  out << std::setprecision(9) << "# timestamp x y z qx qy qz qw\n";
+  std::vector<double> stamps;
+  std::vector<Eigen::Isometry3d> trajectory;
   for (const auto& [stamp, pose] : poses) {
-    out << std::fixed << std::setprecision(6) << stamp << std::defaultfloat << std::setprecision(9)
-        << ' ';
-    writePose(out, pose);
-    out << '\n';
+    stamps.push_back(stamp);
+    trajectory.push_back(pose);
   }
-  if (!out) throw std::runtime_error("cannot write '" + path + "'");
+  writeTumPoses(path, stamps, trajectory);
 }
 
 /// The upper triangle of g2o's information matrix for EDGE_SE3:QUAT. g2o's rotation error is
@@ -144,7 +143,8 @@ void runDetect(DetectOptions o) {
   const std::size_t total = countScans(o.input, o.topic);
   const std::size_t planned = o.max_scans > 0 ? std::min(total, o.max_scans) : total;
   Progress progress("detecting", !o.quiet);
-  std::size_t scans = 0, rejected = 0, kept = 0, persisted = 0, without_pose = 0;
+  std::size_t scans = 0, rejected = 0, kept = 0, persisted = 0;
+  PoseAssociation association;  // counts only: the poses go to the detector scan by scan
   std::size_t with_closure = 0;
   std::vector<double> total_ms;
   std::vector<LoopClosure> closures;
@@ -172,9 +172,7 @@ void runDetect(DetectOptions o) {
     const double stamp = stamps_synthetic ? static_cast<double>(i) / o.rate : scan.stamp;
     std::optional<Eigen::Isometry3d> pose;
     if (!odometry.empty()) {
-      const PoseAssociation a = associatePoses({stamp}, odometry, o.stamp_tolerance);
-      pose = a.poses.front();
-      if (!pose) ++without_pose;
+      pose = associatePose(odometry, stamp, o.stamp_tolerance, association);
     }
     ++scans;
     DetectionResult r;
@@ -246,7 +244,7 @@ void runDetect(DetectOptions o) {
   db["last_persist_error"] = status.last_persist_error;
   j["database"] = db;
   if (!odometry.empty()) {
-    j["keyframes_without_pose"] = without_pose;
+    j["keyframes_without_pose"] = association.missing;
     writeTum(o.out + "/keyframes_tum.txt", keyframe_tum);
     writeG2o(o.out + "/graph.g2o", keyframe_poses, closures, OdometryNoise{});
     if (graph.counts().keyframes > 1) {

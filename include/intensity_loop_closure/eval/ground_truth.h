@@ -75,4 +75,10 @@ struct PoseAssociation {
 PoseAssociation associatePoses(const std::vector<double>& stamps,
                                std::vector<StampedPose> trajectory, double tolerance);
 
+/// @brief The same rule for one stamp, for stamps that come one at a time: @p sorted must be
+/// sorted by stamp (not checked). Counts the kind of association (and max_offset) in
+/// @p counts; does not append to counts.poses.
+std::optional<Eigen::Isometry3d> associatePose(const std::vector<StampedPose>& sorted, double stamp,
+                                               double tolerance, PoseAssociation& counts);
+
 }  // namespace ilc
