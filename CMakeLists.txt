@@ -7,6 +7,9 @@ option(ILC_CORE_ONLY "Build only the ROS-free core, its tests and benchmarks" OF
 option(ILC_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(ILC_BUILD_BENCHMARKS "Build the Google Benchmark programs in benchmark/" ON)
 option(ILC_BUILD_FUZZERS "Build the libFuzzer targets in test/fuzz (needs clang)" OFF)
+# Off by default: another compiler or library version (e.g. GCC 9 on Noetic) may warn where this
+# one does not, and a warning must not stop a user's build. CI turns it on.
+option(ILC_WERROR "Treat the project's warnings as errors" OFF)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -21,8 +24,11 @@ if(ILC_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
-# Warnings as errors on the project's own targets only; dependencies come in as SYSTEM headers.
-set(ILC_WARNINGS -Wall -Wextra -Wpedantic -Wconversion -Wsign-conversion -Werror)
+# Warnings on the project's own targets only; dependencies come in as SYSTEM headers.
+set(ILC_WARNINGS -Wall -Wextra -Wpedantic -Wconversion -Wsign-conversion)
+if(ILC_WERROR)
+  list(APPEND ILC_WARNINGS -Werror)
+endif()
 function(ilc_target_warnings target)
   target_compile_options(${target} PRIVATE ${ILC_WARNINGS})
 endfunction()
@@ -30,20 +36,65 @@ endfunction()
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs features2d dnn)
 find_package(Eigen3 REQUIRED)
 find_package(SQLite3 REQUIRED)
-# PCL for the optional GICP refinement (registration, filters). Found by hand: PCLConfig.cmake
-# looks for VTK, whose Debian config fails without MPI, and the core needs none of it.
-find_path(PCL_INCLUDE_DIR pcl/registration/gicp.h PATH_SUFFIXES pcl-1.14 pcl-1.13 pcl-1.12)
+# PCL >= 1.10 (Noetic has 1.10) for the optional GICP refinement (registration, filters). Found by
+# hand: PCLConfig.cmake looks for VTK, whose Debian config fails without MPI, and the core needs
+# none of it. Another PCL: -DPCL_INCLUDE_DIR=<prefix>/include/pcl-1.x, or PCL_DIR (the folder of its
+# PCLConfig.cmake) or PCL_ROOT (its prefix), as variables or in the environment.
+set(ILC_PCL_HINTS)
+foreach(dir "${PCL_DIR}" "$ENV{PCL_DIR}")
+  if(dir)  # <prefix>/share/pcl-1.x or <prefix>/lib[/<arch>]/cmake/pcl
+    foreach(up ../.. ../../.. ../../../..)
+      get_filename_component(prefix "${dir}/${up}" ABSOLUTE)
+      list(APPEND ILC_PCL_HINTS "${prefix}/include")
+    endforeach()
+  endif()
+endforeach()
+foreach(prefix "${PCL_ROOT}" "$ENV{PCL_ROOT}")
+  if(prefix)
+    list(APPEND ILC_PCL_HINTS "${prefix}/include")
+  endif()
+endforeach()
+# Newest first; versions below 1.10 are in the list so that they are rejected by name, not missed.
+set(ILC_PCL_SUFFIXES)
+foreach(minor RANGE 7 40)
+  list(INSERT ILC_PCL_SUFFIXES 0 pcl-1.${minor})
+endforeach()
+find_path(PCL_INCLUDE_DIR pcl/registration/gicp.h HINTS ${ILC_PCL_HINTS}
+  PATH_SUFFIXES ${ILC_PCL_SUFFIXES})
+if(NOT PCL_INCLUDE_DIR)
+  message(FATAL_ERROR "PCL headers not found: install libpcl-dev (scripts/setup.sh), or pass "
+    "-DPCL_INCLUDE_DIR=<prefix>/include/pcl-1.x")
+endif()
+if(NOT EXISTS "${PCL_INCLUDE_DIR}/pcl/pcl_config.h")
+  message(FATAL_ERROR "${PCL_INCLUDE_DIR}/pcl/pcl_config.h not found: cannot tell the PCL version")
+endif()
+file(STRINGS "${PCL_INCLUDE_DIR}/pcl/pcl_config.h" ILC_PCL_VERSION_LINES
+  REGEX "^#define PCL_(MAJOR|MINOR|REVISION)_VERSION ")
+set(ILC_PCL_VERSION)
+foreach(part MAJOR MINOR REVISION)
+  string(REGEX MATCH "PCL_${part}_VERSION ([0-9]+)" match "${ILC_PCL_VERSION_LINES}")
+  if(NOT match)
+    message(FATAL_ERROR "No PCL_${part}_VERSION in ${PCL_INCLUDE_DIR}/pcl/pcl_config.h")
+  endif()
+  list(APPEND ILC_PCL_VERSION ${CMAKE_MATCH_1})
+endforeach()
+string(REPLACE ";" "." ILC_PCL_VERSION "${ILC_PCL_VERSION}")
+if(ILC_PCL_VERSION VERSION_LESS 1.10)
+  message(FATAL_ERROR "PCL ${ILC_PCL_VERSION} (${PCL_INCLUDE_DIR}) is too old: PCL 1.10 or newer "
+    "is needed. Point -DPCL_INCLUDE_DIR (or PCL_DIR) at a newer one.")
+endif()
+message(STATUS "PCL ${ILC_PCL_VERSION}: ${PCL_INCLUDE_DIR}")
+# The libraries of the same installation first: <prefix>/lib beside <prefix>/include/pcl-1.x.
+get_filename_component(ILC_PCL_PREFIX "${PCL_INCLUDE_DIR}/../.." ABSOLUTE)
 set(ILC_PCL_LIBRARIES)
 foreach(component registration filters search kdtree common)
-  find_library(PCL_${component}_LIBRARY pcl_${component})
+  find_library(PCL_${component}_LIBRARY pcl_${component}
+    HINTS "${ILC_PCL_PREFIX}/lib" "${ILC_PCL_PREFIX}/lib64")
   if(NOT PCL_${component}_LIBRARY)
     message(FATAL_ERROR "libpcl_${component} not found: install libpcl-dev (scripts/setup.sh)")
   endif()
   list(APPEND ILC_PCL_LIBRARIES ${PCL_${component}_LIBRARY})
 endforeach()
-if(NOT PCL_INCLUDE_DIR)
-  message(FATAL_ERROR "PCL headers not found: install libpcl-dev (scripts/setup.sh)")
-endif()
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(ZLIB REQUIRED)
@@ -187,12 +238,15 @@ ilc_library(ilc_eval
     src/eval/trajectory_error.cpp
   PUBLIC ilc_detector ilc_sim)
 # The reference pose-graph backend (issue 18), Ceres. Ceres stays private (pose_graph.h does not
-# include it); as an imported target its include directories are SYSTEM.
+# include it); as an imported target its include directories are SYSTEM. CERES_LIBRARIES names
+# the target in every version: Ceres::ceres from 2.0, plain ceres in 1.x (Noetic has 1.14), whose
+# config also sets CERES_INCLUDE_DIRS (2.x leaves it empty).
 find_package(Ceres REQUIRED)
 ilc_library(ilc_backend
   SOURCES src/backend/pose_graph.cpp src/backend/closure_graph.cpp
   PUBLIC ilc_common
-  PRIVATE Ceres::ceres)
+  PRIVATE ${CERES_LIBRARIES})
+target_include_directories(ilc_backend SYSTEM PRIVATE ${CERES_INCLUDE_DIRS})
 
 # --------------------------------------------------------------------------------------------
 # I/O library: ROS-free readers of files (KITTI .bin, PCD) and YAML configuration.
@@ -277,6 +331,10 @@ if(ILC_CORE_ONLY)
   if(NOT GTest_FOUND)
     add_subdirectory(/usr/src/googletest ${CMAKE_BINARY_DIR}/googletest EXCLUDE_FROM_ALL)
     add_library(GTest::gtest_main ALIAS gtest_main)
+  elseif(NOT TARGET GTest::gtest_main)
+    # FindGTest before CMake 3.20 (Ubuntu 20.04 has 3.16) names it GTest::Main.
+    add_library(GTest::gtest_main INTERFACE IMPORTED)
+    set_target_properties(GTest::gtest_main PROPERTIES INTERFACE_LINK_LIBRARIES GTest::Main)
   endif()
   include(GoogleTest)
 endif()
@@ -320,8 +378,29 @@ set(ILC_BENCHMARKS
   # pose-graph backend (issue 18)
   pose_graph
 )
+# Optional: without a usable Google Benchmark the rest still builds (e.g. a catkin workspace where
+# rosdep skipped test dependencies). ILC_HAVE_BENCHMARK says whether bench_* are built.
+set(ILC_HAVE_BENCHMARK OFF)
 if(ILC_BUILD_BENCHMARKS)
-  find_package(benchmark REQUIRED)
+  find_package(benchmark QUIET)
+  if(NOT benchmark_FOUND)
+    message(WARNING "Google Benchmark not found: benchmarks skipped; install libbenchmark-dev")
+  else()
+    # benchmark/ ends with benchmark::Shutdown(), which 1.5 (Ubuntu 20.04) does not have.
+    include(CheckCXXSourceCompiles)
+    set(CMAKE_REQUIRED_LIBRARIES benchmark::benchmark)
+    check_cxx_source_compiles("#include <benchmark/benchmark.h>
+      int main() { benchmark::Shutdown(); return benchmark::kSecond; }" ILC_BENCHMARK_USABLE)
+    unset(CMAKE_REQUIRED_LIBRARIES)
+    if(ILC_BENCHMARK_USABLE)
+      set(ILC_HAVE_BENCHMARK ON)
+    else()
+      message(WARNING "Google Benchmark ${benchmark_VERSION} lacks benchmark::Shutdown() or "
+        "kSecond (see CMakeFiles/CMakeError.log): benchmarks skipped; install 1.6 or newer")
+    endif()
+  endif()
+endif()
+if(ILC_HAVE_BENCHMARK)
   foreach(name ${ILC_BENCHMARKS})
     add_executable(bench_${name} benchmark/bench_${name}.cpp)
     target_link_libraries(bench_${name} ilc_test_support benchmark::benchmark)
@@ -348,7 +427,15 @@ add_executable(ilc
   src/tools/command_detect.cpp
   src/tools/command_evaluate.cpp
 )
+# CLI11 is header-only. Ubuntu 20.04 has no package of it (rosdep's cli11 key is null there): pass
+# -DCLI11_INCLUDE_DIR=<CLI11 source>/include.
+find_path(CLI11_INCLUDE_DIR CLI/CLI.hpp)
+if(NOT CLI11_INCLUDE_DIR)
+  message(FATAL_ERROR "CLI11 (CLI/CLI.hpp) not found: install libcli11-dev (scripts/setup.sh), or "
+    "pass -DCLI11_INCLUDE_DIR=<CLI11 source>/include (doc/install.md)")
+endif()
 target_include_directories(ilc PRIVATE src/tools)
+target_include_directories(ilc SYSTEM PRIVATE ${CLI11_INCLUDE_DIR})
 target_link_libraries(ilc ilc_io ilc_eval ilc_backend opencv_imgcodecs nlohmann_json::nlohmann_json)
 ilc_target_warnings(ilc)
 if(ILC_CORE_ONLY)

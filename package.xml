@@ -28,13 +28,25 @@
   <depend>tf2_ros</depend>
   <depend>tf2_msgs</depend>
   <depend>nav_msgs</depend>
+  <!-- System libraries under their rosdep keys (rosdistro rosdep/base.yaml). OpenCV includes
+       cv::dnn, which reads the learned detector's ONNX model: no other ONNX runtime. -->
   <depend>libopencv-dev</depend>
   <depend>eigen</depend>
   <depend>libsqlite3-dev</depend>
   <depend>zlib</depend>
   <depend>yaml-cpp</depend>
+  <!-- The optional GICP refinement (ilc_refine) uses PCL 1.10 or newer. -->
+  <depend>libpcl-all-dev</depend>
+  <!-- For the ROS side (the design's pcl_ros::transformPointCloud); the code uses neither yet. -->
+  <depend>pcl_ros</depend>
+  <depend>pcl_conversions</depend>
   <!-- The reference pose-graph backend (ilc_backend) solves with Ceres. -->
   <depend>libceres-dev</depend>
+  <!-- Header-only, for the `ilc` program and its tests. The cli11 key has no rule for Ubuntu
+       20.04 (focal, ROS Noetic): there, let rosdep skip it (its skip-keys option) and pass
+       -DCLI11_INCLUDE_DIR=<CLI11 source>/include (doc/install.md). -->
+  <build_depend>nlohmann-json-dev</build_depend>
+  <build_depend>cli11</build_depend>
 
   <!-- The launch files start rviz on request (rviz:=true); the package runs without it. -->
   <exec_depend>rviz</exec_depend>
@@ -42,6 +54,8 @@
   <test_depend>roslaunch</test_depend>
   <test_depend>rosgraph_msgs</test_depend>
   <test_depend>gtest</test_depend>
+  <!-- Optional: without it CMake skips the programs in benchmark/. -->
+  <test_depend>benchmark</test_depend>
 
   <export>
     <nodelet plugin="${prefix}/nodelet_plugins.xml"/>

@@ -2,7 +2,29 @@
 # Installs the Debian packages the package needs (ROS 1 from Debian, OpenCV, PCL, test and
 # benchmark libraries), only those that are missing, so repeated runs take a second.
 # Usage: scripts/setup.sh [--gui]   (--gui adds rviz, Xvfb and ImageMagick)
+# On a machine with a ROS from packages.ros.org (/opt/ros/<distro>) it installs nothing and says
+# how to build in a catkin workspace instead: Debian's ROS packages conflict with that ROS.
+# ILC_FORCE_DEBIAN_ROS=1 installs them anyway; ILC_OPT_ROS (default /opt/ros) is for testing.
 set -euo pipefail
+
+opt_ros=${ILC_OPT_ROS:-/opt/ros}
+shopt -s nullglob
+ros_distros=("$opt_ros"/*/)
+shopt -u nullglob
+if ((${#ros_distros[@]})) && [[ -z "${ILC_FORCE_DEBIAN_ROS:-}" ]]; then
+  distro=$(basename "${ros_distros[0]}")
+  cat >&2 <<EOF
+setup: found ROS in $opt_ros ($distro); Debian's ROS packages would conflict with it, so nothing
+is installed. Build in a catkin workspace with that ROS instead (doc/install.md):
+  source $opt_ros/$distro/setup.bash
+  cd ~/catkin_ws          # with this package in src/
+  rosdep install --from-paths src --ignore-src -y
+  catkin build intensity_loop_closure      # or: catkin_make
+  source devel/setup.bash
+To install Debian's ROS packages here anyway: ILC_FORCE_DEBIAN_ROS=1 bash scripts/setup.sh
+EOF
+  exit 1
+fi
 
 packages=(
   build-essential cmake catkin googletest libgtest-dev

@@ -9,6 +9,10 @@
 #include <limits>
 #include <stdexcept>
 #include <vector>
+#if !defined(__cpp_lib_to_chars)
+#include <locale>
+#include <sstream>
+#endif
 
 #include "intensity_loop_closure/common/binary_io.h"
 
@@ -16,6 +20,28 @@ namespace ilc {
 namespace {
 
 constexpr uint32_t kNone = std::numeric_limits<uint32_t>::max();
+
+/// Parses the number at the start of [begin, end) as std::from_chars does; @p next is where the
+/// number ends. False when there is none or it is out of range.
+bool parseReal(const char* begin, const char* end, double& value, const char*& next) {
+#if defined(__cpp_lib_to_chars)
+  const auto [stop, error] = std::from_chars(begin, end, value);
+  next = stop;
+  return error == std::errc();
+#else
+  // libstdc++ before GCC 11 (GCC 9 on Ubuntu 20.04, ROS Noetic) has no floating-point
+  // from_chars: a stream in the classic locale on the token (slower; also takes a leading '+').
+  const char* stop = begin;
+  while (stop != end && *stop != ' ' && *stop != '\t' && *stop != '\r') ++stop;
+  std::istringstream in(std::string(begin, stop));
+  in.imbue(std::locale::classic());
+  in >> std::noskipws >> value;
+  if (in.fail()) return false;
+  const std::streamoff used = in.eof() ? stop - begin : static_cast<std::streamoff>(in.tellg());
+  next = begin + used;
+  return true;
+#endif
+}
 
 /// Splits one line into whitespace-separated fields and parses them, with the line number in
 /// every error.
@@ -66,8 +92,9 @@ class LineParser {
   double real(const char* name) {
     skipSpace();
     double value = 0.0;
-    const auto [next, error] = std::from_chars(p_, end_, value);
-    if (error != std::errc() || (next != end_ && !isSpace(*next)) || !std::isfinite(value)) {
+    const char* next = p_;
+    if (!parseReal(p_, end_, value, next) || (next != end_ && !isSpace(*next)) ||
+        !std::isfinite(value)) {
       fail(std::string(name) + " '" + token() + "' is not a finite number");
     }
     p_ = next;
