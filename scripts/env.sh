@@ -1,4 +1,4 @@
-# Sourced by the scripts: the environment ROS-from-Debian needs (see README, "Building").
+# Sourced by the scripts: the environment ROS-from-Debian needs (see doc/development.md, "Building by hand").
 # Debian's python3 with catkin_pkg and rospy must come first on PATH.
 export PATH=/usr/bin:$PATH
 export ROS_HOSTNAME=${ROS_HOSTNAME:-localhost}

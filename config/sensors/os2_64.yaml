@@ -8,7 +8,7 @@ projection:
   fov_up_deg: 11.25    # elevation of the top beam (spherical path)
   fov_down_deg: 11.25  # depression of the bottom beam, positive down (spherical path)
   ring_order: top_to_bottom
-  azimuth_offset_deg: 0.0  # degrees added to azimuths (ring/spherical paths); see README
+  azimuth_offset_deg: 0.0  # degrees added to azimuths (ring/spherical paths); see doc/configuration.md
   beam_origin_z: 0.074296   # metres from os_sensor up to the lidar origin (spherical path)
   min_range: 0.3        # metres
   max_range: 0.0        # metres, 0 = no limit
@@ -17,7 +17,7 @@ projection:
   fill_isolated_pixels: true
   fill_max_range_ratio: 0.1
   intensity:
-    mapping: percentile # fixed | percentile | clahe; 1-99 % measured best for the signal channel (README)
+    mapping: percentile # fixed | percentile | clahe; 1-99 % measured best for the signal channel (doc/pipeline.md)
     low_percentile: 1.0
     high_percentile: 99.0
     gamma: 1.0

@@ -17,7 +17,7 @@ projection:
   fill_isolated_pixels: true
   fill_max_range_ratio: 0.1
   intensity:
-    mapping: percentile # fixed | percentile | clahe; 0-99.9 % measured best for 8-bit / 0-1 intensities (README)
+    mapping: percentile # fixed | percentile | clahe; 0-99.9 % measured best for 8-bit / 0-1 intensities (doc/pipeline.md)
     low_percentile: 0.0
     high_percentile: 99.9
     gamma: 1.0

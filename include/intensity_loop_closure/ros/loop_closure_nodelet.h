@@ -12,7 +12,7 @@
 
 namespace ilc {
 
-/// @brief See the file comment; README "Running the nodelet" lists topics, services and
+/// @brief See the file comment; doc/ros.md lists topics, services and
 /// parameters. onInit() throws (after logging the problem) when the parameters are invalid or
 /// the database cannot be opened, so that the nodelet fails to load.
 class LoopClosureNodelet : public nodelet::Nodelet {
