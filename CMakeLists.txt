@@ -155,6 +155,7 @@ ilc_library(ilc_image
     src/image/intensity_mapping.cpp
     src/image/panorama.cpp
     src/image/panorama_builder.cpp
+    src/image/bev_image.cpp
   PUBLIC ilc_common opencv_core opencv_imgproc)
 # Features (Sec. III-B): FAST + ORB / BRISK / SURF, the learned detector and descriptor.
 ilc_library(ilc_features
@@ -173,6 +174,7 @@ ilc_library(ilc_features
     src/features/keypoint_heatmap.cpp
     src/features/linear_head.cpp
     src/features/learned_extractor.cpp
+    src/features/bev_features.cpp
   PUBLIC ilc_image opencv_features2d opencv_dnn)
 # Retrieval (Sec. III-C): HBST (Schlegel & Grisetti 2018) and the bag of words (DBoW2-style).
 ilc_library(ilc_hbst

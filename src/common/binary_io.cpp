@@ -30,6 +30,9 @@ constexpr std::size_t kEnvelopeTrailer = 4;
 }  // namespace
 
 uint32_t crc32(const void* data, std::size_t size, uint32_t crc) {
+  // Nothing to add: the CRC so far. (zlib returns its initial value 0 for a null buffer, which
+  // an empty std::vector's data() may be: a checksum over several parts would restart there.)
+  if (size == 0) return crc;
   // zlib's CRC-32 is the same code (IEEE 802.3, reflected, pre- and post-inverted), so files
   // written before zlib took over keep their checksums (test_binary_io checks it bit by bit).
   return static_cast<uint32_t>(

@@ -16,7 +16,7 @@ namespace ilc {
 namespace {
 
 constexpr uint32_t kFeaturesVersion = 1;
-constexpr const char* kSchemaVersion = "2";  // 2: the cloud column
+constexpr const char* kSchemaVersion = "3";  // 2: the cloud column, 3: the bev column
 
 /// A prepared statement that finalises itself.
 class Statement {
@@ -87,13 +87,32 @@ Eigen::Isometry3d decodePose(const std::vector<uint8_t>& bytes, const std::strin
   return pose;
 }
 
+/// Over every column; an empty (NULL) bev column adds nothing, so rows of schema 2 still match.
 uint32_t rowChecksum(double stamp, int64_t session, const std::vector<uint8_t>& pose,
-                     const std::vector<uint8_t>& features, const std::vector<uint8_t>& cloud) {
+                     const std::vector<uint8_t>& features, const std::vector<uint8_t>& cloud,
+                     const std::vector<uint8_t>& bev) {
   uint32_t crc = crc32(&stamp, sizeof(stamp));
   crc = crc32(&session, sizeof(session), crc);
   crc = crc32(pose.data(), pose.size(), crc);
   crc = crc32(features.data(), features.size(), crc);
-  return crc32(cloud.data(), cloud.size(), crc);
+  crc = crc32(cloud.data(), cloud.size(), crc);
+  return crc32(bev.data(), bev.size(), crc);
+}
+
+/// The checksum that builds before schema 3 wrote: their CRC restarted from 0 at every empty
+/// part (zlib's answer to a null buffer), so a row without a cloud got 0. Such rows are still
+/// read; rows written now carry rowChecksum().
+uint32_t legacyRowChecksum(double stamp, int64_t session, const std::vector<uint8_t>& pose,
+                           const std::vector<uint8_t>& features,
+                           const std::vector<uint8_t>& cloud) {
+  const auto part = [](const std::vector<uint8_t>& bytes, uint32_t crc) {
+    return bytes.empty() ? 0U : crc32(bytes.data(), bytes.size(), crc);
+  };
+  uint32_t crc = crc32(&stamp, sizeof(stamp));
+  crc = crc32(&session, sizeof(session), crc);
+  crc = part(pose, crc);
+  crc = part(features, crc);
+  return part(cloud, crc);
 }
 
 std::vector<uint8_t> encodeCloud(const std::vector<cv::Point3f>& cloud) {
@@ -253,7 +272,7 @@ KeyframeStore::KeyframeStore(const std::string& directory, const StoreShape& sha
       exec(
           "CREATE TABLE IF NOT EXISTS keyframes(id INTEGER PRIMARY KEY, session INTEGER NOT NULL,"
           " stamp REAL NOT NULL, pose BLOB, features BLOB NOT NULL, checksum INTEGER NOT NULL,"
-          " cloud BLOB)");
+          " cloud BLOB, bev BLOB)");
     }
     StoreShape stored;
     {
@@ -275,9 +294,21 @@ KeyframeStore::KeyframeStore(const std::string& directory, const StoreShape& sha
       exec("COMMIT");
       stored = record;
     } else {
-      if (stored["schema_version"] != kSchemaVersion) {
+      if (stored["schema_version"] == "2") {
+        // Schema 2 lacks the bev column: a writer adds it (its rows keep NULL there), a
+        // reader reads NULL for it.
+        if (mode == Mode::kReadWrite) {
+          exec("BEGIN IMMEDIATE");
+          exec("ALTER TABLE keyframes ADD COLUMN bev BLOB");
+          exec("UPDATE meta SET value = '3' WHERE key = 'schema_version'");
+          exec("COMMIT");
+          stored["schema_version"] = kSchemaVersion;
+        } else {
+          bev_column_ = "NULL";
+        }
+      } else if (stored["schema_version"] != kSchemaVersion) {
         throw StoreError(what() + " has schema version '" + stored["schema_version"] +
-                         "'; this build reads " + kSchemaVersion);
+                         "'; this build reads 2 and " + kSchemaVersion);
       }
       for (const auto& kv : shape) {
         const auto it = stored.find(kv.first);
@@ -364,8 +395,8 @@ uint64_t KeyframeStore::add(Keyframe& keyframe) {
   const std::vector<uint8_t> pose =
       keyframe.pose ? encodePose(*keyframe.pose) : std::vector<uint8_t>();
   Statement s(db_,
-              "INSERT INTO keyframes(id, session, stamp, pose, features, checksum, cloud) "
-              "VALUES(?, ?, ?, ?, ?, ?, ?)");
+              "INSERT INTO keyframes(id, session, stamp, pose, features, checksum, cloud, bev) "
+              "VALUES(?, ?, ?, ?, ?, ?, ?, ?)");
   s.bind(1, static_cast<int64_t>(keyframe.id));
   s.bind(2, static_cast<int64_t>(session_));
   s.bind(3, keyframe.stamp);
@@ -376,11 +407,19 @@ uint64_t KeyframeStore::add(Keyframe& keyframe) {
   }
   s.bindBlob(5, features);
   const std::vector<uint8_t> cloud = encodeCloud(keyframe.cloud);
-  s.bind(6, static_cast<int64_t>(rowChecksum(keyframe.stamp, session_, pose, features, cloud)));
+  const std::vector<uint8_t> bev =
+      keyframe.bev ? encodeBevFeatures(*keyframe.bev) : std::vector<uint8_t>();
+  s.bind(6,
+         static_cast<int64_t>(rowChecksum(keyframe.stamp, session_, pose, features, cloud, bev)));
   if (cloud.empty()) {
     s.bindNull(7);
   } else {
     s.bindBlob(7, cloud);
+  }
+  if (keyframe.bev) {
+    s.bindBlob(8, bev);
+  } else {
+    s.bindNull(8);
   }
   try {
     s.step();  // autocommit: one transaction, durable when step() returns
@@ -436,14 +475,19 @@ Keyframe rowToKeyframe(const Statement& s, const std::string& what) {
   const std::vector<uint8_t> features = s.blob(4);
   const auto stored = static_cast<uint32_t>(s.integer(5));
   const std::vector<uint8_t> cloud = s.isNull(6) ? std::vector<uint8_t>() : s.blob(6);
+  const bool has_bev = !s.isNull(7);
+  const std::vector<uint8_t> bev = has_bev ? s.blob(7) : std::vector<uint8_t>();
   const std::string name = what + " keyframe " + std::to_string(k.id);
-  if (rowChecksum(k.stamp, static_cast<int64_t>(k.session), pose, features, cloud) != stored) {
+  const auto session = static_cast<int64_t>(k.session);
+  if (rowChecksum(k.stamp, session, pose, features, cloud, bev) != stored &&
+      (has_bev || legacyRowChecksum(k.stamp, session, pose, features, cloud) != stored)) {
     throw StoreError(name + ": checksum mismatch (corrupted)");
   }
   if (!pose.empty()) k.pose = decodePose(pose, name);
   k.cloud = decodeCloud(cloud, name);
   try {
     k.features = decodeFeatures(features, name);
+    if (has_bev) k.bev = decodeBevFeatures(bev, name + " bird's-eye features");
   } catch (const FormatError& e) {
     throw StoreError(e.what());
   }
@@ -453,9 +497,8 @@ Keyframe rowToKeyframe(const Statement& s, const std::string& what) {
 }  // namespace
 
 Keyframe KeyframeStore::get(uint64_t id) const {
-  Statement s(
-      db_,
-      "SELECT id, session, stamp, pose, features, checksum, cloud FROM keyframes WHERE id = ?");
+  Statement s(db_, "SELECT id, session, stamp, pose, features, checksum, cloud, " + bev_column_ +
+                       " FROM keyframes WHERE id = ?");
   s.bind(1, static_cast<int64_t>(id));
   if (!s.step()) throw StoreError(what() + " has no keyframe " + std::to_string(id));
   return rowToKeyframe(s, what());
@@ -463,10 +506,8 @@ Keyframe KeyframeStore::get(uint64_t id) const {
 
 void KeyframeStore::forEach(uint64_t first,
                             const std::function<void(const Keyframe&)>& visit) const {
-  Statement s(
-      db_,
-      "SELECT id, session, stamp, pose, features, checksum, cloud FROM keyframes WHERE id >= ? "
-      "ORDER BY id");
+  Statement s(db_, "SELECT id, session, stamp, pose, features, checksum, cloud, " + bev_column_ +
+                       " FROM keyframes WHERE id >= ? ORDER BY id");
   s.bind(1, static_cast<int64_t>(first));
   while (s.step()) visit(rowToKeyframe(s, what()));
 }
@@ -486,8 +527,8 @@ StoreReport KeyframeStore::verify() const {
     report.sessions = static_cast<std::size_t>(s.integer(0));
   }
   uint64_t expected = 0;
-  Statement s(
-      db_, "SELECT id, session, stamp, pose, features, checksum, cloud FROM keyframes ORDER BY id");
+  Statement s(db_, "SELECT id, session, stamp, pose, features, checksum, cloud, " + bev_column_ +
+                       " FROM keyframes ORDER BY id");
   while (s.step()) {
     const auto id = static_cast<uint64_t>(s.integer(0));
     if (id != expected) {

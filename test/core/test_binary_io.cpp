@@ -23,6 +23,8 @@ TEST(Crc32, MatchesTheStandardCheckValue) {
   // Checksumming in pieces gives the same value.
   EXPECT_EQ(crc32("6789", 4, crc32("12345", 5)), 0xCBF43926U);
   EXPECT_EQ(crc32("", 0), 0U);
+  // An empty part leaves the CRC as it is (zlib alone would return 0 for a null buffer).
+  EXPECT_EQ(crc32(nullptr, 0, 0xCBF43926U), 0xCBF43926U);
 }
 
 /// The CRC-32 definition bit by bit (reflected polynomial 0xEDB88320, pre- and post-inverted):

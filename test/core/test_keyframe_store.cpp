@@ -217,6 +217,34 @@ TEST(KeyframeStore, CorruptionIsAClearErrorNeverACrash) {
   EXPECT_EQ(store.verify().problems.size(), 1U);
   EXPECT_THROW(store.get(7), StoreError);
 
+  // The same for a keyframe without pose and cloud (the default: no ICP). Before schema 3 the
+  // checksum of such a row restarted at every empty part and ended as 0: nothing was caught.
+  const std::string plain = tempDir();
+  {
+    KeyframeStore s(plain, kShape);
+    Keyframe k = makeKeyframe(20, 2, false);
+    s.add(k);
+  }
+  {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open((plain + "/" + KeyframeStore::kFileName).c_str(), &db), SQLITE_OK);
+    sqlite3_stmt* st = nullptr;
+    ASSERT_EQ(sqlite3_prepare_v2(db, "SELECT checksum FROM keyframes", -1, &st, nullptr),
+              SQLITE_OK);
+    ASSERT_EQ(sqlite3_step(st), SQLITE_ROW);
+    EXPECT_NE(sqlite3_column_int64(st, 0), 0);
+    sqlite3_finalize(st);
+    ASSERT_EQ(sqlite3_exec(db,
+                           "UPDATE keyframes SET features = "
+                           "substr(features, 1, 40) || x'FF' || substr(features, 42)",
+                           nullptr, nullptr, nullptr),
+              SQLITE_OK);
+    sqlite3_close(db);
+  }
+  KeyframeStore plain_store(plain, kShape);
+  EXPECT_THROW(plain_store.get(0), StoreError);
+  EXPECT_EQ(plain_store.verify().problems.size(), 1U);
+
   // A file that is not a database at all.
   const std::string bad = tempDir();
   std::ofstream(bad + "/" + KeyframeStore::kFileName) << std::string(4096, 'x');
@@ -226,6 +254,114 @@ TEST(KeyframeStore, CorruptionIsAClearErrorNeverACrash) {
   } catch (const StoreError& e) {
     EXPECT_NE(std::string(e.what()).find("not a database"), std::string::npos) << e.what();
   }
+}
+
+/// Bird's-eye features of @p n keypoints.
+BevFeatures makeBev(int n, uint32_t seed) {
+  std::mt19937 rng(seed);
+  BevFeatures b;
+  b.ground_z = -1.75f;
+  b.descriptors.create(n, 32, CV_8UC1);
+  for (int i = 0; i < n; ++i) {
+    b.points.emplace_back(0.4f * static_cast<float>(rng() % 200) - 40.0f,
+                          0.4f * static_cast<float>(rng() % 200) - 40.0f);
+    for (int k = 0; k < 32; ++k) b.descriptors.at<uint8_t>(i, k) = static_cast<uint8_t>(rng());
+  }
+  return b;
+}
+
+TEST(KeyframeStore, StoresBirdsEyeFeaturesAndChecksThem) {
+  const std::string dir = tempDir();
+  {
+    KeyframeStore store(dir, kShape);
+    Keyframe with = makeKeyframe(12, 1, true);
+    with.bev = makeBev(30, 2);
+    store.add(with);
+    Keyframe without = makeKeyframe(12, 3, false);
+    store.add(without);
+    Keyframe empty = makeKeyframe(12, 4, false);
+    empty.bev = BevFeatures();  // made, but no keypoint: not the same as none made
+    store.add(empty);
+  }
+  KeyframeStore store(dir, kShape, KeyframeStore::Mode::kReadOnly);
+  const Keyframe a = store.get(0);
+  ASSERT_TRUE(a.bev.has_value());
+  const BevFeatures want = makeBev(30, 2);
+  EXPECT_EQ(a.bev->points, want.points);
+  EXPECT_EQ(a.bev->ground_z, want.ground_z);
+  EXPECT_EQ(cv::norm(a.bev->descriptors, want.descriptors, cv::NORM_INF), 0.0);
+  EXPECT_FALSE(store.get(1).bev.has_value());
+  ASSERT_TRUE(store.get(2).bev.has_value());
+  EXPECT_TRUE(store.get(2).bev->empty());
+  {  // a flipped byte in the bev column is caught by the row's checksum
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open((dir + "/" + KeyframeStore::kFileName).c_str(), &db), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(db,
+                           "UPDATE keyframes SET bev = substr(bev, 1, 20) || x'FF' || "
+                           "substr(bev, 22) WHERE id = 0",
+                           nullptr, nullptr, nullptr),
+              SQLITE_OK);
+    sqlite3_close(db);
+  }
+  EXPECT_THROW(store.get(0), StoreError);
+  EXPECT_EQ(store.verify().problems.size(), 1U);
+}
+
+TEST(KeyframeStore, ADatabaseOfSchemaTwoIsReadAndAWriterUpgradesIt) {
+  const std::string dir = tempDir();
+  Keyframe old = makeKeyframe(15, 5, true);
+  Keyframe plain = makeKeyframe(9, 8, false);  // no pose, no cloud
+  {
+    KeyframeStore store(dir, kShape);
+    store.add(old);
+    store.add(plain);
+  }
+  {  // what a build before the bev column made: schema 2, no bev column
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open((dir + "/" + KeyframeStore::kFileName).c_str(), &db), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(db,
+                           // (the table of schema 2, rebuilt: DROP COLUMN needs SQLite 3.35)
+                           "CREATE TABLE old(id INTEGER PRIMARY KEY, session INTEGER NOT NULL,"
+                           " stamp REAL NOT NULL, pose BLOB, features BLOB NOT NULL,"
+                           " checksum INTEGER NOT NULL, cloud BLOB);"
+                           "INSERT INTO old SELECT id, session, stamp, pose, features, checksum,"
+                           " cloud FROM keyframes; DROP TABLE keyframes;"
+                           "ALTER TABLE old RENAME TO keyframes;"
+                           "UPDATE meta SET value = '2' WHERE key = 'schema_version';"
+                           // the checksum those builds gave a row without a cloud
+                           "UPDATE keyframes SET checksum = 0 WHERE id = 1",
+                           nullptr, nullptr, nullptr),
+              SQLITE_OK);
+    sqlite3_close(db);
+  }
+  {
+    KeyframeStore reader(dir, kShape, KeyframeStore::Mode::kReadOnly);
+    expectSame(reader.get(0), old);
+    expectSame(reader.get(1), plain);
+    EXPECT_FALSE(reader.get(0).bev.has_value());
+    EXPECT_TRUE(reader.verify().problems.empty());
+  }
+  {
+    KeyframeStore writer(dir, kShape);
+    expectSame(writer.get(0), old);
+    Keyframe k = makeKeyframe(8, 6, false);
+    k.bev = makeBev(10, 7);
+    EXPECT_EQ(writer.add(k), 2U);
+  }
+  KeyframeStore again(dir, kShape, KeyframeStore::Mode::kReadOnly);
+  EXPECT_TRUE(again.verify().problems.empty());
+  ASSERT_TRUE(again.get(2).bev.has_value());
+  EXPECT_EQ(again.get(2).bev->size(), 10U);
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open((dir + "/" + KeyframeStore::kFileName).c_str(), &db), SQLITE_OK);
+  sqlite3_stmt* st = nullptr;
+  ASSERT_EQ(sqlite3_prepare_v2(db, "SELECT value FROM meta WHERE key = 'schema_version'", -1, &st,
+                               nullptr),
+            SQLITE_OK);
+  ASSERT_EQ(sqlite3_step(st), SQLITE_ROW);
+  EXPECT_STREQ(reinterpret_cast<const char*>(sqlite3_column_text(st, 0)), "3");
+  sqlite3_finalize(st);
+  sqlite3_close(db);
 }
 
 TEST(FeaturesEncoding, RejectsTruncatedBytes) {

@@ -15,6 +15,7 @@
 
 #include <Eigen/Geometry>
 
+#include "intensity_loop_closure/features/bev_features.h"
 #include "intensity_loop_closure/features/feature_extractor.h"
 
 struct sqlite3;
@@ -46,6 +47,7 @@ struct Keyframe {
   std::optional<Eigen::Isometry3d> pose;  ///< sensor pose in the odometry/world frame, if known
   Features features;                      ///< keypoints (with 3D points) and descriptors
   std::vector<cv::Point3f> cloud;  ///< metres, sensor frame: downsampled scan for ICP (optional)
+  std::optional<BevFeatures> bev;  ///< bird's-eye features, when the detector makes them
 };
 
 /// @brief Result of an integrity check.
@@ -129,7 +131,8 @@ class KeyframeStore {
   bool in_transaction_ = false;
   uint32_t session_at_begin_ = 0;
   uint64_t next_id_at_begin_ = 0;
-  int lock_fd_ = -1;  ///< DIR/writer.lock, held with flock(LOCK_EX) by a writer
+  int lock_fd_ = -1;                ///< DIR/writer.lock, held with flock(LOCK_EX) by a writer
+  std::string bev_column_ = "bev";  ///< "NULL" when reading a schema-2 file (no bev column)
 };
 
 /// @brief Serialisation of a keyframe's features (used by the store; exposed for tests).
