@@ -209,6 +209,7 @@ ilc_library(ilc_detector
     src/detector/detector_config.cpp
     src/detector/descriptor_matcher.cpp
     src/detector/geometric_verifier.cpp
+    src/detector/planar_fit.cpp
     src/detector/loop_detector.cpp
   PUBLIC ilc_image ilc_features ilc_hbst ilc_bow ilc_store ilc_refine)
 
@@ -318,6 +319,7 @@ set(ILC_CORE_TESTS
   keyframe_store
   loop_detector
   database_full
+  bev
   # evaluation (issue 9)
   ground_truth
   evaluation

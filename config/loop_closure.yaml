@@ -32,7 +32,10 @@ hbst:
 bow_normalise: false      # bow: divide by the score against the previous scan
 
 exclusion_window: 120     # candidates among the most recent N scans are ignored (paper: 120)
-top_k: 5                  # candidates verified per scan
+top_k: 5                  # candidates verified per scan (and bev.top_k more from the bird's-eye view)
+max_closures_per_scan: 1  # accepted closures returned per scan, most inliers first (0 = all): more
+                          # closures of one scan to neighbouring keyframes count one measurement
+                          # several times in a backend (seed 1: trajectory error 0.166 -> 0.148 m)
 min_score: 0.0            # retrieval score a candidate needs, 0..1
 verification: true        # false: the paper's pure retrieval (best candidate, unverified)
 
@@ -61,11 +64,33 @@ verifier:                 # RANSAC on 3D-3D pairs (the keypoints' 3D points)
   # Covariance of an accepted closure: covariance_scale x the fit's, plus these floors (the fit
   # alone is about 35x too confident); a consistent covariance gives NEES 6 (`ilc evaluate`).
   covariance_scale: 1.0
-  min_translation_sd: 0.05  # metres, on x, y and z
-  min_rotation_sd: 0.3      # degrees, on roll, pitch and yaw
+  min_translation_sd: 0.035  # metres, on x, y and z
+  min_rotation_sd: 0.2       # degrees, on roll, pitch and yaw
+  translation_sd_per_m: 0.015  # the floors grow per metre between the two sensors (the error of a
+  rotation_sd_per_m: 0.03      # fit grows with the change of viewpoint: median 0.04 m at < 1 m,
+                               # 0.13 m at 4 m on the simulated drive)
   min_sample_spread: 0.5  # metres, sides of a minimal sample's triangle
   refine_iterations: 3
   seed: 42
+
+bev:                      # the bird's-eye view: a second image, index and verification path, for
+                          # revisits from the other lane or in the opposite direction
+  enabled: true           # (off in code: LoopDetectorConfig alone is the paper's pipeline)
+  cell_size: 0.4          # metres per pixel
+  range: 40.0             # metres: the image covers +-range around the sensor
+  min_height: 0.3         # metres above the scan's ground: cells where the scene rises show its
+  max_height: 3.0         # height (saturated here), in the upper half of the grey levels
+  ground_intensity: true  # ground cells within ground_range show the road's intensity (paint,
+  ground_range: 20.0      # patches) in the lower half
+  max_features: 500       # ORB on the image
+  fast_threshold: 20
+  levels: 3               # ORB pyramid levels
+  top_k: 5                # candidates from the bird's-eye index, after the panorama's
+  inlier_distance: 1.0    # metres, RANSAC of the planar motion between the two images
+  min_inliers: 20         # planar inliers before the panorama keypoints are paired near where the
+  guided_radius: 1.5      # planar motion puts them (metres) and verified as above
+  min_accept_inliers: 40  # a planar fit this strong, its inliers spread over min_spread metres, is
+  min_spread: 3.0         # a closure on its own when the panorama's pairs do not verify (0 = never)
 
 icp:                      # optional GICP refinement (PCL) of accepted candidates
   enabled: false          # true: keyframes also keep a voxel-downsampled cloud

@@ -35,6 +35,14 @@ float64 rmse
 # squared distance of GICP's correspondences, metres^2 (-1 when GICP did not run).
 bool icp_refined
 float64 icp_fitness
+# How the transform was found (before any GICP): the panorama's descriptor pairs; panorama pairs
+# sought near where the bird's-eye view's planar fit puts them (a revisit from the other lane or
+# the opposite direction); or that planar fit alone, with height, roll and pitch from the two
+# scans' ground planes (matches and inliers are then the bird's-eye view's).
+uint8 SOURCE_PANORAMA=0
+uint8 SOURCE_BEV_GUIDED=1
+uint8 SOURCE_BEV_PLANAR=2
+uint8 source
 
 # Pose of the query sensor frame in the match sensor frame (translation in metres, rotation as a
 # unit quaternion): a point p_q in the query frame is p_m = transform * p_q in the match frame.
@@ -45,8 +53,10 @@ geometry_msgs/Transform transform
 # estimate against this measurement is e = (t_est - t, Log(R_est R^T)) and its cost
 # e^T covariance^-1 e (what the reference backend, ilc_backend's PoseGraph, uses). Estimated
 # from the inlier fit, scaled by verifier.covariance_scale and floored by
-# verifier.min_translation_sd / min_rotation_sd so that it is consistent (mean NEES about 6 on
-# the simulated drives, `ilc evaluate`).
+# verifier.min_translation_sd / min_rotation_sd, floors that grow with the distance between the
+# two sensors (verifier.translation_sd_per_m / rotation_sd_per_m), so that it is consistent or
+# a little cautious (mean NEES 5.0 on the simulated default drive, `ilc evaluate`; 6 would be
+# exact).
 float64[36] covariance
 
 # How the loop was found: extractor ("orb", "brisk", "surf", "learned") and index ("hbst", "bow").

@@ -114,4 +114,55 @@ std::vector<std::pair<int, int>> matchDescriptors(const cv::Mat& query, const cv
       max_sq, squared);
 }
 
+std::vector<std::pair<int, int>> guidedMatches(const cv::Mat& query,
+                                               const std::vector<cv::Point3f>& query_points,
+                                               const cv::Mat& candidate,
+                                               const std::vector<cv::Point3f>& candidate_points,
+                                               const Eigen::Isometry3d& prior, double radius,
+                                               const MatcherConfig& config) {
+  if (query.empty() || candidate.empty()) return {};
+  if (query.type() != candidate.type() || query.cols != candidate.cols ||
+      (query.type() != CV_8UC1 && query.type() != CV_32FC1)) {
+    throw std::invalid_argument("guidedMatches: descriptors of different or unsupported formats");
+  }
+  if (query_points.size() != static_cast<std::size_t>(query.rows) ||
+      candidate_points.size() != static_cast<std::size_t>(candidate.rows)) {
+    throw std::invalid_argument("guidedMatches: one point per descriptor row is needed");
+  }
+  const cv::Mat a = query.isContinuous() ? query : query.clone();
+  const cv::Mat b = candidate.isContinuous() ? candidate : candidate.clone();
+  const bool binary = a.type() == CV_8UC1;
+  const auto cols = static_cast<std::size_t>(a.cols);  // bytes or floats
+  const double max_d =
+      binary ? config.max_hamming * static_cast<double>(8 * cols) / 256.0 : config.max_l2;
+  const auto distance = [&](int i, int j) {
+    if (binary) return double(hammingDistance(a.ptr(i), b.ptr(j), cols));
+    return std::sqrt(double(squaredL2Distance(a.ptr<float>(i), b.ptr<float>(j), cols)));
+  };
+  const double radius_sq = radius * radius;
+  std::vector<Nearest> forward(static_cast<std::size_t>(a.rows));
+  std::vector<Nearest> backward(static_cast<std::size_t>(b.rows));
+  for (int i = 0; i < a.rows; ++i) {
+    const cv::Point3f& q = query_points[static_cast<std::size_t>(i)];
+    if (!std::isfinite(q.x)) continue;
+    const Eigen::Vector3d moved = prior * Eigen::Vector3d(q.x, q.y, q.z);
+    for (int j = 0; j < b.rows; ++j) {
+      const cv::Point3f& m = candidate_points[static_cast<std::size_t>(j)];
+      if (!std::isfinite(m.x)) continue;
+      if ((moved - Eigen::Vector3d(m.x, m.y, m.z)).squaredNorm() > radius_sq) continue;
+      const double d = distance(i, j);
+      forward[static_cast<std::size_t>(i)].offer(d, j);
+      backward[static_cast<std::size_t>(j)].offer(d, i);
+    }
+  }
+  std::vector<std::pair<int, int>> pairs;
+  for (int i = 0; i < a.rows; ++i) {
+    const Nearest& f = forward[static_cast<std::size_t>(i)];
+    if (f.index < 0 || f.best > max_d) continue;
+    if (backward[static_cast<std::size_t>(f.index)].index != i) continue;
+    pairs.emplace_back(i, f.index);
+  }
+  return pairs;
+}
+
 }  // namespace ilc

@@ -41,10 +41,15 @@ std::vector<std::string> LoopDetectorConfig::validate() const {
   }
   for (const std::string& p : verifier.validate()) add("verifier." + p);
   for (const std::string& p : icp.validate()) add(p);
+  for (const std::string& p : bev.validate()) add(p);
   if (exclusion_window < 0) {
     add(describeProblem("exclusion_window", std::to_string(exclusion_window), "0 or more scans"));
   }
   if (top_k < 1) add(describeProblem("top_k", std::to_string(top_k), "1 or more"));
+  if (max_closures_per_scan < 0) {
+    add(describeProblem("max_closures_per_scan", std::to_string(max_closures_per_scan),
+                        "0 (all) or more"));
+  }
   if (!(min_score >= 0.0 && min_score <= 1.0)) {
     add(describeProblem("min_score", formatDouble(min_score), "0..1"));
   }

@@ -86,6 +86,10 @@ std::vector<std::string> VerifierConfig::validate() const {
     bad("min_translation_sd", min_translation_sd, "0 or more metres");
   if (!(min_rotation_sd >= 0.0) || !std::isfinite(min_rotation_sd))
     bad("min_rotation_sd", min_rotation_sd, "0 or more degrees");
+  if (!(translation_sd_per_m >= 0.0) || !std::isfinite(translation_sd_per_m))
+    bad("translation_sd_per_m", translation_sd_per_m, "0 or more metres per metre");
+  if (!(rotation_sd_per_m >= 0.0) || !std::isfinite(rotation_sd_per_m))
+    bad("rotation_sd_per_m", rotation_sd_per_m, "0 or more degrees per metre");
   if (refine_iterations < 0 || refine_iterations > 100)
     bad("refine_iterations", refine_iterations, "0 to 100");
   return problems;
@@ -349,9 +353,13 @@ VerificationResult GeometricVerifier::verify(const std::vector<Eigen::Vector3d>&
   }
   result.rmse = std::sqrt(ssr / std::max(1, result.inliers));
   result.covariance = config_.covariance_scale * fitCovariance(best_t, query, match, inliers);
-  const double rot_floor = config_.min_rotation_sd * M_PI / 180.0;
+  // The floors grow with the distance between the two sensors (the same for the inverse).
+  const double apart = best_t.translation().norm();
+  const double t_floor = config_.min_translation_sd + config_.translation_sd_per_m * apart;
+  const double rot_floor =
+      (config_.min_rotation_sd + config_.rotation_sd_per_m * apart) * M_PI / 180.0;
   for (int k = 0; k < 3; ++k) {
-    result.covariance(k, k) += config_.min_translation_sd * config_.min_translation_sd;
+    result.covariance(k, k) += t_floor * t_floor;
     result.covariance(k + 3, k + 3) += rot_floor * rot_floor;
   }
   result.rotation_sd = symmetricRotationStdDevDeg(best_t, query, match, inliers);

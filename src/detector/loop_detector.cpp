@@ -8,8 +8,10 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "intensity_loop_closure/common/binary_io.h"
 #include "intensity_loop_closure/common/config_problems.h"
 #include "intensity_loop_closure/detector/descriptor_matcher.h"
+#include "intensity_loop_closure/detector/planar_fit.h"
 #include "intensity_loop_closure/image/panorama_builder.h"
 
 namespace ilc {
@@ -35,7 +37,65 @@ void identify(LoopClosure& lc, const DetectionResult& result, const LoopCandidat
   lc.score = c.score;
 }
 
+/// The rotation taking a sensor frame to its level frame (the ground plane z = a x + b y + c's
+/// normal to +z), and the sensor's height above that plane, metres.
+Eigen::Matrix3d levelOf(const cv::Vec3f& plane, double& height) {
+  const double a = plane[0], b = plane[1], c = plane[2];
+  const double norm = std::sqrt(1.0 + a * a + b * b);
+  height = -c / norm;
+  return Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d(-a, -b, 1.0) / norm,
+                                            Eigen::Vector3d::UnitZ())
+      .toRotationMatrix();
+}
+
+/// The 3D pose of a planar fit between two bird's-eye views (p_match = T p_query): the planar
+/// motion between the level frames, the height from the difference of the two sensors' heights
+/// above their ground.
+Eigen::Isometry3d poseOfPlanarFit(const PlanarFit& f, const BevFeatures& query,
+                                  const BevFeatures& match) {
+  double hq = 0.0, hm = 0.0;
+  const Eigen::Matrix3d lq = levelOf(query.ground_plane, hq);
+  const Eigen::Matrix3d lm = levelOf(match.ground_plane, hm);
+  Eigen::Isometry3d planar = Eigen::Isometry3d::Identity();
+  planar.linear() = Eigen::AngleAxisd(f.yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  planar.translation() = Eigen::Vector3d(f.x, f.y, hq - hm);
+  Eigen::Isometry3d to_level_q = Eigen::Isometry3d::Identity();
+  to_level_q.linear() = lq;
+  Eigen::Isometry3d to_level_m = Eigen::Isometry3d::Identity();
+  to_level_m.linear() = lm;
+  return to_level_m.inverse() * planar * to_level_q;
+}
+
 }  // namespace
+
+/// keypointOverlap() under @p transform of every keypoint with a 3D point of both scans, paired
+/// or not: the two scenes must agree beyond the pairs.
+double sceneOverlap(const Features& query, const StoredKeyframe& match,
+                    const Eigen::Isometry3d& transform, double distance) {
+  std::vector<Eigen::Vector3d> all_q, all_m;
+  for (const Keypoint& k : query.keypoints) {
+    if (k.has_point) all_q.emplace_back(k.point.x, k.point.y, k.point.z);
+  }
+  for (const cv::Point3f& p : match.points) {
+    if (std::isfinite(p.x)) all_m.emplace_back(p.x, p.y, p.z);
+  }
+  return keypointOverlap(transform, all_q, all_m, distance);
+}
+
+/// Why a fit whose scenes overlap by @p overlap is rejected ("" when it passes).
+std::string overlapProblem(double overlap, const VerifierConfig& config) {
+  if (config.min_keypoint_overlap <= 0.0 || overlap >= config.min_keypoint_overlap) return "";
+  std::ostringstream why;
+  why.precision(3);
+  why << "the scenes do not overlap beyond the pairs (" << 100.0 * overlap
+      << " % of the keypoints within " << config.overlap_distance << " m)";
+  return why.str();
+}
+
+std::string closureSource(const LoopClosure& closure) {
+  if (closure.bev_planar) return "bev_planar";
+  return closure.bev_guided ? "bev_guided" : "panorama";
+}
 
 StoredKeyframe toStoredKeyframe(uint64_t id, uint32_t session, double stamp,
                                 const std::optional<Eigen::Isometry3d>& pose,
@@ -57,19 +117,39 @@ StoredKeyframe toStoredKeyframe(uint64_t id, uint32_t session, double stamp,
   return k;
 }
 
-/// The retrieval index: one of the two kinds.
+/// The retrieval index: one of the two kinds, and the bird's-eye HBST when bev.enabled.
 struct LoopDetector::Index {
   std::unique_ptr<HbstIndex> hbst;
   std::unique_ptr<BowDatabase> bow;
+  std::unique_ptr<HbstIndex> bev;
   HbstQueryResult hbst_result;
+  HbstQueryResult bev_result;
 
   std::size_t images = 0;  // keyframes added
 
   std::size_t entries() const {
-    if (hbst) return hbst->descriptorCount();
-    return bow ? bow->postingCount() : 0;
+    const std::size_t bev_entries = bev ? bev->descriptorCount() : 0;
+    if (hbst) return hbst->descriptorCount() + bev_entries;
+    return (bow ? bow->postingCount() : 0) + bev_entries;
   }
-  std::vector<uint8_t> serialise() const { return hbst ? hbst->serialise() : bow->toBytes(); }
+  /// The main index's bytes; with the bird's-eye index, their length first and its bytes after.
+  std::vector<uint8_t> serialise() const {
+    std::vector<uint8_t> main = hbst ? hbst->serialise() : bow->toBytes();
+    if (!bev) return main;
+    BinaryWriter out;
+    out.put<uint64_t>(main.size());
+    out.putBytes(main.data(), main.size());
+    const std::vector<uint8_t> b = bev->serialise();
+    out.putBytes(b.data(), b.size());
+    return out.release();
+  }
+};
+
+/// A verifier's outcome on one set of descriptor pairs.
+struct LoopDetector::PairFit {
+  VerificationResult v;
+  std::vector<std::pair<int, int>> used;  ///< the pairs with a 3D point on both sides
+  double keypoint_overlap = 0.0;
 };
 
 LoopDetector::LoopDetector(LoopDetectorConfig config, DetectorLog log, DetectorLog warn)
@@ -96,6 +176,10 @@ LoopDetector::LoopDetector(LoopDetectorConfig config, DetectorLog log, DetectorL
                                   extractorName() + " gives " + format.toString());
     }
     index_->bow = std::make_unique<BowDatabase>(vocabulary_);
+  }
+  if (config_.bev.enabled) {
+    bev_extractor_ = std::make_unique<BevExtractor>(config_.bev);
+    index_->bev = std::make_unique<HbstIndex>(256, config_.hbst);
   }
   verifier_ = std::make_unique<GeometricVerifier>(config_.verifier);
   if (!config_.database_dir.empty()) openDatabase();
@@ -126,6 +210,10 @@ LoopDetector::~LoopDetector() {
 
 std::string LoopDetector::extractorName() const { return extractor_->name(); }
 
+BevFeatures LoopDetector::extractBev(const Panorama& panorama) const {
+  return bev_extractor_ ? bev_extractor_->extract(panorama) : BevFeatures();
+}
+
 StoreShape LoopDetector::shape() const {
   StoreShape s;
   s["extractor"] = toString(config_.features.type);
@@ -143,6 +231,7 @@ StoreShape LoopDetector::shape() const {
     s["vocabulary"] =
         "crc32 " + crc.str() + ", " + std::to_string(vocabulary_->wordCount()) + " words";
   }
+  if (config_.bev.enabled) s["bev"] = config_.bev.toString();
   s["panorama"] = std::to_string(config_.projection.height) + " x " +
                   std::to_string(config_.projection.width) + " (" +
                   toString(config_.projection.mode) + ")";
@@ -165,6 +254,15 @@ void LoopDetector::openDatabase() {
   const KeyframeStore::Mode mode =
       config_.read_only ? KeyframeStore::Mode::kReadOnly : KeyframeStore::Mode::kReadWrite;
   store_ = std::make_unique<KeyframeStore>(config_.database_dir, shape(), mode);
+  // The store compares the keys this configuration has; one that has no bird's-eye view must
+  // not take a database whose keyframes need one (nor add keyframes without it).
+  const auto bev = store_->shape().find("bev");
+  if (!config_.bev.enabled && bev != store_->shape().end()) {
+    const std::string was = bev->second;
+    store_.reset();
+    throw ShapeMismatch("database '" + config_.database_dir + "' was built with bev = " + was +
+                        ", but this configuration has the bird's-eye view off (bev.enabled)");
+  }
   keyframes_.reserve(store_->size());
   store_->forEach(0, [&](const Keyframe& k) {
     if (k.id != keyframes_.size()) {
@@ -174,6 +272,13 @@ void LoopDetector::openDatabase() {
     }
     keyframes_.push_back(toStoredKeyframe(k.id, k.session, k.stamp, k.pose, k.features));
     keyframes_.back().cloud = k.cloud;
+    if (config_.bev.enabled) {
+      if (!k.bev) {
+        throw StoreError("database '" + config_.database_dir + "': keyframe " +
+                         std::to_string(k.id) + " has no bird's-eye features");
+      }
+      keyframes_.back().bev = *k.bev;
+    }
   });
   loadIndex();
   if (config_.read_only) {
@@ -204,7 +309,27 @@ void LoopDetector::loadIndex() {
     try {
       const IndexSnapshot snapshot = readIndexSnapshot(path);
       covered = snapshot.covered;
-      const std::vector<uint8_t>& bytes = snapshot.index;
+      std::vector<uint8_t> main_bytes;
+      const std::vector<uint8_t>* payload = &snapshot.index;
+      if (index_->bev && snapshot.fingerprint == shapeFingerprint(shape()) &&
+          covered <= keyframes_.size()) {
+        // The main index's bytes after their length, then the bird's-eye index's.
+        BinaryReader in(snapshot.index, "index snapshot '" + path + "'");
+        const auto main_size = in.get<uint64_t>();
+        if (main_size > in.remaining()) in.fail("main index length does not fit");
+        const uint8_t* main = in.take(static_cast<std::size_t>(main_size));
+        main_bytes.assign(main, main + main_size);
+        payload = &main_bytes;
+        const std::size_t rest = in.remaining();
+        const uint8_t* bev = in.take(rest);
+        HbstIndex loaded = HbstIndex::deserialise(std::vector<uint8_t>(bev, bev + rest),
+                                                  "index snapshot '" + path + "' (bird's-eye)");
+        if (loaded.config() != config_.hbst || loaded.descriptorBits() != 256) {
+          throw std::invalid_argument("another bird's-eye HBST configuration");
+        }
+        *index_->bev = std::move(loaded);
+      }
+      const std::vector<uint8_t>& bytes = *payload;
       if (snapshot.fingerprint != shapeFingerprint(shape())) {
         rebuild_reason = "stale (made with another configuration)";
       } else if (covered > keyframes_.size()) {
@@ -232,6 +357,7 @@ void LoopDetector::loadIndex() {
   if (!rebuild_reason.empty()) {
     if (index_->hbst) index_->hbst->clear();
     if (index_->bow) index_->bow->clear();
+    if (index_->bev) index_->bev->clear();
     covered = 0;
     if (!keyframes_.empty() || rebuild_reason != "missing") {
       log("index snapshot '" + path + "' " + rebuild_reason + ": rebuilding the index from " +
@@ -258,6 +384,10 @@ void LoopDetector::loadIndex() {
 }
 
 void LoopDetector::addToIndex(const StoredKeyframe& keyframe) {
+  // The bird's-eye index first: its descriptors were made here and checked by HbstIndex; were
+  // the main index to throw after it, the extra image has the id of the next keyframe, and
+  // queries see only ids below index_->images.
+  if (index_->bev && !keyframe.bev.empty()) index_->bev->add(keyframe.id, keyframe.bev.descriptors);
   if (index_->hbst) {
     index_->hbst->add(keyframe.id, keyframe.descriptors);
   } else {
@@ -478,15 +608,17 @@ DetectorStatus LoopDetector::status() const {
   return s;
 }
 
-std::vector<LoopCandidate> LoopDetector::retrieve(const Features& features, uint64_t query_id) {
+std::vector<LoopCandidate> LoopDetector::retrieve(const Features& features, const BevFeatures& bev,
+                                                  uint64_t query_id) {
   // Candidates: every earlier session, and the current one up to the exclusion window.
   const uint64_t window = static_cast<uint64_t>(config_.exclusion_window);
   const uint64_t recent_start = query_id > window ? query_id - window : 0;
   const uint64_t end = std::min<uint64_t>(index_->images, std::max(session_start_, recent_start));
   std::vector<LoopCandidate> candidates;
-  if (end == 0 || features.descriptors.rows == 0) return candidates;
+  if (end == 0) return candidates;
   const auto k = static_cast<std::size_t>(config_.top_k);
-  if (index_->hbst) {
+  if (features.descriptors.rows == 0) {
+  } else if (index_->hbst) {
     index_->hbst->match(features.descriptors, end, index_->hbst_result);
     for (const HbstImageScore& s : index_->hbst_result.images) {
       if (candidates.size() == k) break;
@@ -512,7 +644,115 @@ std::vector<LoopCandidate> LoopDetector::retrieve(const Features& features, uint
       candidates.push_back(c);
     }
   }
+  if (index_->bev && !bev.empty()) {
+    // The bird's-eye index's best that the panorama's did not retrieve, after them.
+    index_->bev->match(bev.descriptors, end, index_->bev_result);
+    int added = 0;
+    for (const HbstImageScore& s : index_->bev_result.images) {
+      if (added == config_.bev.top_k || s.score < config_.min_score) break;
+      const bool known =
+          std::any_of(candidates.begin(), candidates.end(),
+                      [&](const LoopCandidate& c) { return c.match_id == s.image_id; });
+      if (known) continue;
+      LoopCandidate c;
+      c.match_id = s.image_id;
+      c.score = s.score;
+      c.from_bev = true;
+      candidates.push_back(c);
+      ++added;
+    }
+  }
   return candidates;
+}
+
+LoopDetector::PairFit LoopDetector::verifyPairs(
+    const Features& features, const StoredKeyframe& match,
+    const std::vector<std::pair<int, int>>& pairs) const {
+  PairFit fit;
+  std::vector<Eigen::Vector3d> q;
+  std::vector<Eigen::Vector3d> m;
+  q.reserve(pairs.size());
+  m.reserve(pairs.size());
+  fit.used.reserve(pairs.size());
+  for (const auto& p : pairs) {
+    const Keypoint& kq = features.keypoints[static_cast<std::size_t>(p.first)];
+    const cv::Point3f& pm = match.points[static_cast<std::size_t>(p.second)];
+    if (!kq.has_point || !std::isfinite(pm.x)) continue;
+    q.emplace_back(kq.point.x, kq.point.y, kq.point.z);
+    m.emplace_back(pm.x, pm.y, pm.z);
+    fit.used.push_back(p);
+  }
+  VerificationResult& v = fit.v;
+  v = verifier_->verify(q, m);
+  if (v.accepted) {
+    fit.keypoint_overlap =
+        sceneOverlap(features, match, v.transform, config_.verifier.overlap_distance);
+    v.reason = overlapProblem(fit.keypoint_overlap, config_.verifier);
+    v.accepted = v.reason.empty();
+  }
+  return fit;
+}
+
+LoopDetector::PairFit LoopDetector::planarClosure(const Features& features,
+                                                  const StoredKeyframe& match,
+                                                  const std::vector<cv::Point2f>& query_points,
+                                                  const std::vector<cv::Point2f>& match_points,
+                                                  const PlanarFit& planar,
+                                                  const Eigen::Isometry3d& pose) const {
+  PairFit fit;
+  VerificationResult& v = fit.v;
+  v.correspondences = static_cast<int>(query_points.size());
+  v.inliers = planar.inliers;
+  v.inlier_ratio = query_points.empty() ? 0.0
+                                        : static_cast<double>(planar.inliers) /
+                                              static_cast<double>(query_points.size());
+  v.transform = pose;
+  // The shape of the inliers on the ground, the worse of the two sides.
+  std::vector<Eigen::Vector3d> q3, m3;
+  double ssr = 0.0;
+  for (const int i : planar.inlier_indices) {
+    const cv::Point2f& q = query_points[static_cast<std::size_t>(i)];
+    const cv::Point2f& m = match_points[static_cast<std::size_t>(i)];
+    q3.emplace_back(q.x, q.y, 0.0);
+    m3.emplace_back(m.x, m.y, 0.0);
+    const cv::Point2d d = planar.apply(cv::Point2d(q.x, q.y)) - cv::Point2d(m.x, m.y);
+    ssr += d.dot(d);
+  }
+  std::vector<int> all(q3.size());
+  for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+  const InlierGeometry gq = inlierGeometry(q3, all, config_.verifier.near_range);
+  const InlierGeometry gm = inlierGeometry(m3, all, config_.verifier.near_range);
+  v.geometry.near_fraction = std::max(gq.near_fraction, gm.near_fraction);
+  v.geometry.azimuth_span_deg = std::min(gq.azimuth_span_deg, gm.azimuth_span_deg);
+  v.geometry.line_spread = std::min(gq.line_spread, gm.line_spread);
+  const double n = std::max(1, planar.inliers);
+  v.rmse = std::sqrt(ssr / n);
+  // Covariance: the verifier's floors (growing with the distance apart) plus the planar fit's
+  // own spread on x, y and yaw; height, roll and pitch come from the ground planes.
+  const VerifierConfig& vc = config_.verifier;
+  const double apart = pose.translation().norm();
+  const double t_floor = vc.min_translation_sd + vc.translation_sd_per_m * apart;
+  const double r_floor = (vc.min_rotation_sd + vc.rotation_sd_per_m * apart) * M_PI / 180.0;
+  const double spread = std::max(v.geometry.line_spread, 0.1);
+  const double var_xy = t_floor * t_floor + v.rmse * v.rmse / n;
+  const double var_yaw = r_floor * r_floor + v.rmse * v.rmse / (n * spread * spread);
+  const double tilt = 0.3 * M_PI / 180.0;  // of a ground plane fitted over 3-25 m
+  v.covariance = Eigen::Matrix<double, 6, 6>::Zero();
+  v.covariance.diagonal() << var_xy, var_xy, t_floor * t_floor + 0.05 * 0.05,
+      r_floor * r_floor + tilt * tilt, r_floor * r_floor + tilt * tilt, var_yaw;
+  v.rotation_sd = std::sqrt(var_yaw) * 180.0 / M_PI;
+  if (v.geometry.line_spread < config_.bev.min_spread) {
+    std::ostringstream why;
+    why.precision(3);
+    why << "planar inliers on a line (spread " << v.geometry.line_spread << " m < "
+        << config_.bev.min_spread << ")";
+    v.reason = why.str();
+    return fit;
+  }
+  fit.keypoint_overlap = sceneOverlap(features, match, pose, vc.overlap_distance);
+  v.reason = overlapProblem(fit.keypoint_overlap, vc);
+  v.accepted = v.reason.empty();
+  return fit;
 }
 
 bool LoopDetector::verifyCandidate(const Features& features, const std::vector<cv::Point3f>& cloud,
@@ -520,44 +760,71 @@ bool LoopDetector::verifyCandidate(const Features& features, const std::vector<c
                                    LoopClosure& lc) const {
   const StoredKeyframe& match = keyframes_.at(c.match_id);
   identify(lc, result, c, match);
-  const auto pairs = matchDescriptors(features.descriptors, match.descriptors, config_.matcher);
-  std::vector<Eigen::Vector3d> q;
-  std::vector<Eigen::Vector3d> m;
-  std::vector<std::pair<int, int>> used;
-  q.reserve(pairs.size());
-  m.reserve(pairs.size());
-  used.reserve(pairs.size());
-  for (const auto& p : pairs) {
-    const Keypoint& kq = features.keypoints[static_cast<std::size_t>(p.first)];
-    const cv::Point3f& pm = match.points[static_cast<std::size_t>(p.second)];
-    if (!kq.has_point || !std::isfinite(pm.x)) continue;
-    q.emplace_back(kq.point.x, kq.point.y, kq.point.z);
-    m.emplace_back(pm.x, pm.y, pm.z);
-    used.push_back(p);
+  PairFit fit = verifyPairs(
+      features, match, matchDescriptors(features.descriptors, match.descriptors, config_.matcher));
+  c.matches = static_cast<int>(fit.used.size());
+  if (!fit.v.accepted && bev_extractor_ && !result.bev.empty() && !match.bev.empty()) {
+    // The bird's-eye path: a planar fit of the bird's-eye features, then the panorama's
+    // keypoints paired near where that fit moves them, verified as before (every check).
+    const BevFeatures& qb = result.bev;
+    const BevFeatures& mb = match.bev;
+    const auto bev_pairs = matchDescriptors(qb.descriptors, mb.descriptors, config_.matcher);
+    std::vector<cv::Point2f> q2, m2;
+    for (const auto& p : bev_pairs) {
+      q2.push_back(qb.points[static_cast<std::size_t>(p.first)]);
+      m2.push_back(mb.points[static_cast<std::size_t>(p.second)]);
+    }
+    const PlanarFit planar = ransacPlanar(q2, m2, config_.bev.inlier_distance,
+                                          config_.verifier.max_iterations, config_.verifier.seed);
+    lc.bev_inliers = planar.inliers;
+    const Eigen::Isometry3d planar_pose = poseOfPlanarFit(planar, qb, mb);
+    if (planar.inliers < config_.bev.min_inliers) {
+      fit.v.reason += "; bird's-eye: " + std::to_string(planar.inliers) + " planar inliers of " +
+                      std::to_string(bev_pairs.size()) + " pairs";
+    } else {
+      const Eigen::Isometry3d& prior = planar_pose;
+      const float nan = std::numeric_limits<float>::quiet_NaN();
+      std::vector<cv::Point3f> query_points;
+      query_points.reserve(features.keypoints.size());
+      for (const Keypoint& k : features.keypoints) {
+        query_points.push_back(k.has_point ? k.point : cv::Point3f(nan, nan, nan));
+      }
+      PairFit guided = verifyPairs(
+          features, match,
+          guidedMatches(features.descriptors, query_points, match.descriptors, match.points, prior,
+                        config_.bev.guided_radius, config_.matcher));
+      if (guided.v.accepted) {
+        // Once more around the verified pose, nearer (twice the inlier distance): the pairs
+        // the planar seed missed at the far keypoints, and a fit on more of them.
+        PairFit again =
+            verifyPairs(features, match,
+                        guidedMatches(features.descriptors, query_points, match.descriptors,
+                                      match.points, guided.v.transform,
+                                      2.0 * config_.verifier.inlier_distance, config_.matcher));
+        if (again.v.accepted && again.v.inliers >= guided.v.inliers) guided = std::move(again);
+        fit = std::move(guided);
+        lc.bev_guided = true;
+        c.matches = static_cast<int>(fit.used.size());
+      } else {
+        fit.v.reason += "; bird's-eye guided (" + std::to_string(planar.inliers) +
+                        " planar inliers): " + guided.v.reason;
+        if (config_.bev.min_accept_inliers > 0 &&
+            planar.inliers >= config_.bev.min_accept_inliers) {
+          PairFit alone = planarClosure(features, match, q2, m2, planar, planar_pose);
+          if (alone.v.accepted) {
+            fit = std::move(alone);
+            lc.bev_planar = true;
+            c.matches = static_cast<int>(q2.size());  // the bird's-eye pairs
+          } else {
+            fit.v.reason += "; planar fit alone: " + alone.v.reason;
+          }
+        }
+      }
+    }
   }
-  c.matches = static_cast<int>(used.size());
-  VerificationResult v = verifier_->verify(q, m);
-  if (v.accepted) {
-    // Every keypoint with a 3D point, paired or not: the two scenes must agree beyond the pairs.
-    std::vector<Eigen::Vector3d> all_q, all_m;
-    for (const Keypoint& k : features.keypoints) {
-      if (k.has_point) all_q.emplace_back(k.point.x, k.point.y, k.point.z);
-    }
-    for (const cv::Point3f& p : match.points) {
-      if (std::isfinite(p.x)) all_m.emplace_back(p.x, p.y, p.z);
-    }
-    lc.keypoint_overlap =
-        keypointOverlap(v.transform, all_q, all_m, config_.verifier.overlap_distance);
-    if (config_.verifier.min_keypoint_overlap > 0.0 &&
-        lc.keypoint_overlap < config_.verifier.min_keypoint_overlap) {
-      v.accepted = false;
-      std::ostringstream why;
-      why.precision(3);
-      why << "the scenes do not overlap beyond the pairs (" << 100.0 * lc.keypoint_overlap
-          << " % of the keypoints within " << config_.verifier.overlap_distance << " m)";
-      v.reason = why.str();
-    }
-  }
+  VerificationResult& v = fit.v;
+  const std::vector<std::pair<int, int>>& used = fit.used;
+  lc.keypoint_overlap = fit.keypoint_overlap;
   c.inliers = v.inliers;
   c.accepted = v.accepted;
   c.reason = v.reason;
@@ -615,6 +882,11 @@ void LoopDetector::verifyCandidates(const Features& features, const std::vector<
         result.loop_closures.begin(), result.loop_closures.end(),
         [](const LoopClosure& a, const LoopClosure& b) { return a.inliers > b.inliers; });
   }
+  const auto max = static_cast<std::size_t>(config_.max_closures_per_scan);
+  if (max > 0 && result.loop_closures.size() > max) {
+    result.closures_suppressed = result.loop_closures.size() - max;
+    result.loop_closures.resize(max);
+  }
 }
 
 DetectionResult LoopDetector::compare(const PointView& scan, double stamp, uint64_t match_id) {
@@ -628,6 +900,7 @@ DetectionResult LoopDetector::compare(const PointView& scan, double stamp, uint6
   result.timings.projection_ms = msSince(t);
   t = Clock::now();
   result.features = extractor_->extract(result.panorama);
+  result.bev = extractBev(result.panorama);
   result.timings.extraction_ms = msSince(t);
   result.keypoints = result.features.size();
   result.keyframe_id = keyframes_.size();
@@ -680,10 +953,12 @@ DetectionResult LoopDetector::processPanorama(Panorama panorama, double stamp,
                                               const std::optional<Eigen::Isometry3d>& pose) {
   const auto t = Clock::now();
   Features features = extractor_->extract(panorama);
+  BevFeatures bev = extractBev(panorama);
   std::vector<cv::Point3f> cloud;
   if (config_.icp.enabled) cloud = icpCloud(panorama, config_.icp.voxel_size);
   const double extraction_ms = msSince(t);
-  DetectionResult result = processWithCloud(std::move(features), std::move(cloud), stamp, pose);
+  DetectionResult result =
+      processWithCloud(std::move(features), std::move(bev), std::move(cloud), stamp, pose);
   result.panorama = std::move(panorama);
   result.timings.extraction_ms = extraction_ms;
   result.timings.total_ms += extraction_ms;
@@ -692,11 +967,16 @@ DetectionResult LoopDetector::processPanorama(Panorama panorama, double stamp,
 
 DetectionResult LoopDetector::processFeatures(Features features, double stamp,
                                               const std::optional<Eigen::Isometry3d>& pose) {
-  return processWithCloud(std::move(features), {}, stamp, pose);
+  return processWithCloud(std::move(features), {}, {}, stamp, pose);
 }
 
-DetectionResult LoopDetector::processWithCloud(Features features, std::vector<cv::Point3f> cloud,
-                                               double stamp,
+DetectionResult LoopDetector::processFeatures(Features features, BevFeatures bev, double stamp,
+                                              const std::optional<Eigen::Isometry3d>& pose) {
+  return processWithCloud(std::move(features), std::move(bev), {}, stamp, pose);
+}
+
+DetectionResult LoopDetector::processWithCloud(Features features, BevFeatures bev,
+                                               std::vector<cv::Point3f> cloud, double stamp,
                                                const std::optional<Eigen::Isometry3d>& pose) {
   if (features.format != extractor_->descriptorFormat() && !features.empty()) {
     throw ScanRejected("processFeatures: " + features.format.toString() +
@@ -708,14 +988,24 @@ DetectionResult LoopDetector::processWithCloud(Features features, std::vector<cv
                        " descriptors for " + std::to_string(features.keypoints.size()) +
                        " keypoints");
   }
+  if (static_cast<std::size_t>(bev.descriptors.rows) != bev.points.size() ||
+      (!bev.empty() && (bev.descriptors.type() != CV_8UC1 || bev.descriptors.cols != 32))) {
+    throw ScanRejected(
+        "processFeatures: bird's-eye features need one 32-byte ORB descriptor per "
+        "keypoint");
+  }
+  if (!bev.empty() && !bev_extractor_) {
+    throw ScanRejected("processFeatures: bird's-eye features for a detector without bev.enabled");
+  }
   DetectionResult result;
   result.features = std::move(features);
+  result.bev = std::move(bev);
   result.keypoints = result.features.size();
   result.keyframe_id = keyframes_.size();
   result.session = session_;
 
   auto t = Clock::now();
-  result.candidates = retrieve(result.features, result.keyframe_id);
+  result.candidates = retrieve(result.features, result.bev, result.keyframe_id);
   result.timings.query_ms = msSince(t);
 
   t = Clock::now();
@@ -728,6 +1018,8 @@ DetectionResult LoopDetector::processWithCloud(Features features, std::vector<cv
     StoredKeyframe stored =
         toStoredKeyframe(result.keyframe_id, session_, stamp, pose, result.features);
     stored.cloud = std::move(cloud);
+    // A copy that owns its descriptors: the caller keeps result.bev and may change it.
+    if (bev_extractor_) stored.bev = copyOf(result.bev);
     if (store_) {
       Keyframe k;
       k.id = result.keyframe_id;
@@ -735,6 +1027,7 @@ DetectionResult LoopDetector::processWithCloud(Features features, std::vector<cv
       k.pose = pose;
       k.features = result.features;
       k.cloud = stored.cloud;
+      if (bev_extractor_) k.bev = stored.bev;
       // Held keyframes go first (ids in order); a stamp before the last failure (a bag played
       // again, a clock reset) retries at once.
       if (!held_.empty() && (stamp >= retry_at_ || stamp < failed_at_)) persistHeld(stamp);

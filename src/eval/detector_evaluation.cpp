@@ -80,7 +80,8 @@ std::string configurationName(const LoopDetectorConfig& config) {
     for (char& ch : extractor) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
     extractor = "FAST-" + extractor;
   }
-  return extractor + (config.index == IndexType::kHbst ? "-HBST" : "-BoW");
+  return extractor + (config.index == IndexType::kHbst ? "-HBST" : "-BoW") +
+         (config.bev.enabled ? "+BEV" : "");
 }
 
 std::vector<EvaluationEntry> paperSweep(const LoopDetectorConfig& base,
@@ -117,9 +118,16 @@ std::vector<EvaluationEntry> paperSweep(const LoopDetectorConfig& base,
     }
     e.detector.index = row.index;
     e.detector.vocabulary_path.clear();
+    e.detector.bev.enabled = false;  // the paper's: panoramas only
     e.name = configurationName(e.detector);
     out.push_back(std::move(e));
   }
+  // Beyond the paper: the first with the bird's-eye view (the package's configuration).
+  EvaluationEntry bev = out.front();
+  bev.detector.bev = base.bev;
+  bev.detector.bev.enabled = true;
+  bev.name = configurationName(bev.detector);
+  out.push_back(std::move(bev));
   return out;
 }
 
@@ -205,6 +213,9 @@ void DetectorEvaluation::processPanorama(const Panorama& panorama, double stamp,
   // Features extracted once for every group of entries that share them.
   std::vector<std::optional<Features>> shared(detectors_.size());
   std::vector<double> shared_ms(detectors_.size(), 0.0);
+  // Per source: the bird's-eye settings, the features and their milliseconds.
+  std::vector<std::optional<std::pair<std::string, std::pair<BevFeatures, double>>>> shared_bev(
+      detectors_.size());
   for (std::size_t k = 0; k < detectors_.size(); ++k) {
     const std::size_t source = feature_source_[k];
     if (source == k || shared[source]) continue;
@@ -217,9 +228,24 @@ void DetectorEvaluation::processPanorama(const Panorama& panorama, double stamp,
     DetectionResult r;
     if (shared[source]) {
       // Each detector gets its own copy: none can see what another did to them.
-      r = detectors_[k]->processFeatures(copyOf(*shared[source]), stamp);
-      r.timings.extraction_ms = shared_ms[source];
-      r.timings.total_ms += shared_ms[source];
+      // The bird's-eye features too, once for the entries of one source with the same
+      // bird's-eye settings (a verified row and its retrieval-only twin).
+      BevFeatures bev;
+      double bev_ms = 0.0;
+      const BevConfig& bc = entries_[k].detector.bev;
+      if (bc.enabled) {
+        auto& cached = shared_bev[source];
+        if (!cached || cached->first != bc.toString()) {
+          const auto start = std::chrono::steady_clock::now();
+          BevFeatures made = detectors_[k]->extractBev(panorama);
+          cached.emplace(bc.toString(), std::make_pair(std::move(made), millisecondsSince(start)));
+        }
+        bev = copyOf(cached->second.first);
+        bev_ms = cached->second.second;
+      }
+      r = detectors_[k]->processFeatures(copyOf(*shared[source]), std::move(bev), stamp);
+      r.timings.extraction_ms = shared_ms[source] + bev_ms;
+      r.timings.total_ms += shared_ms[source] + bev_ms;
     } else {
       r = detectors_[k]->processPanorama(deepCopy(panorama), stamp);
     }

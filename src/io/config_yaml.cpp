@@ -389,6 +389,7 @@ DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::str
       in.read("bow_normalise", d.bow_normalise);
       in.read("exclusion_window", d.exclusion_window);
       in.read("top_k", d.top_k);
+      in.read("max_closures_per_scan", d.max_closures_per_scan);
       in.read("min_score", d.min_score);
       in.read("verification", d.verification);
       in.section("matcher", [&](Section& n) {
@@ -416,6 +417,8 @@ DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::str
         n.read("covariance_scale", v.covariance_scale);
         n.read("min_translation_sd", v.min_translation_sd);
         n.read("min_rotation_sd", v.min_rotation_sd);
+        n.read("translation_sd_per_m", v.translation_sd_per_m);
+        n.read("rotation_sd_per_m", v.rotation_sd_per_m);
         n.read("min_sample_spread", v.min_sample_spread);
         n.read("refine_iterations", v.refine_iterations);
         n.read("seed", v.seed);
@@ -429,6 +432,25 @@ DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::str
         n.read("max_fitness", c.max_fitness);
         n.read("max_correction", c.max_correction);
         n.read("reject_on_failure", c.reject_on_failure);
+      });
+      in.section("bev", [&](Section& n) {
+        BevConfig& b = d.bev;
+        n.read("enabled", b.enabled);
+        n.read("cell_size", b.cell_size);
+        n.read("range", b.range);
+        n.read("min_height", b.min_height);
+        n.read("max_height", b.max_height);
+        n.read("ground_intensity", b.ground_intensity);
+        n.read("ground_range", b.ground_range);
+        n.read("max_features", b.max_features);
+        n.read("fast_threshold", b.fast_threshold);
+        n.read("levels", b.levels);
+        n.read("top_k", b.top_k);
+        n.read("inlier_distance", b.inlier_distance);
+        n.read("min_inliers", b.min_inliers);
+        n.read("min_accept_inliers", b.min_accept_inliers);
+        n.read("min_spread", b.min_spread);
+        n.read("guided_radius", b.guided_radius);
       });
       in.read("database_dir", d.database_dir);
       in.read("read_only", d.read_only);

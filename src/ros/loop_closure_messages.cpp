@@ -46,6 +46,9 @@ intensity_loop_closure::LoopClosure toLoopClosureMsg(const LoopClosure& c,
   m.rmse = c.rmse;
   m.icp_refined = c.icp_refined;
   m.icp_fitness = c.icp_fitness;
+  m.source = c.bev_planar   ? intensity_loop_closure::LoopClosure::SOURCE_BEV_PLANAR
+             : c.bev_guided ? intensity_loop_closure::LoopClosure::SOURCE_BEV_GUIDED
+                            : intensity_loop_closure::LoopClosure::SOURCE_PANORAMA;
   m.transform = toTransformMsg(c.transform);
   for (int r = 0; r < 6; ++r) {
     for (int k = 0; k < 6; ++k)

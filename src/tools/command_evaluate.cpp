@@ -743,7 +743,7 @@ void runEvaluate(const EvaluateOptions& o) {
     std::ofstream f(o.out + "/closures.csv");
     f << "config,query,match,category,correct_place,inliers,score,translation_error_m,"
          "rotation_error_deg,nees,rotation_sd_deg,near_fraction,azimuth_span_deg,line_spread_m,"
-         "height_spread_m,keypoint_overlap,x,y,z,roll,pitch,yaw\n";
+         "height_spread_m,keypoint_overlap,x,y,z,roll,pitch,yaw,source\n";
     f << std::setprecision(8);
     for (std::size_t r = 0; r < rows.size(); ++r) {
       if (rows[r].protocol != Protocol::kVerified) continue;
@@ -767,7 +767,7 @@ void runEvaluate(const EvaluateOptions& o) {
             << c.closure.geometry.azimuth_span_deg << ',' << c.closure.geometry.line_spread << ','
             << c.closure.geometry.height_spread << ',' << c.closure.keypoint_overlap << ',' << t.x()
             << ',' << t.y() << ',' << t.z() << ',' << rpy.x() << ',' << rpy.y() << ',' << rpy.z()
-            << '\n';
+            << ',' << closureSource(c.closure) << '\n';
         }
       }
     }
@@ -897,7 +897,9 @@ void addEvaluateCommand(CLI::App& app) {
                   "Detector configuration (default: the package's config/loop_closure.yaml)");
   cmd->add_option("--sweep", o->sweep,
                   "paper: the paper's five configurations (FAST-ORB-HBST, FAST-BRISK-HBST, "
-                  "FAST-ORB-BoW, learned-BoW, FAST-SURF-BoW), each with and without verification")
+                  "FAST-ORB-BoW, learned-BoW, FAST-SURF-BoW; panoramas only) and "
+                  "FAST-ORB-HBST+BEV (with the bird's-eye view), each with and without "
+                  "verification")
       ->check(CLI::IsMember({"paper"}));
   cmd->add_option("--vocabulary-dir", o->vocabulary_dir,
                   "Folder with orb.voc, surf.voc, learned.voc (missing ones are trained)");

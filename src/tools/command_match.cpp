@@ -71,6 +71,17 @@ void runMatch(MatchOptions o) {
     j["rmse"] = rmse;
     j["icp_refined"] = accepted && r.loop_closures[0].icp_refined;
     j["icp_fitness"] = c.icp_fitness;
+    j["source"] = accepted ? closureSource(r.loop_closures[0]) : "";
+    j["from_bev"] = c.from_bev;
+    if (accepted) {
+      const LoopClosure& lc = r.loop_closures[0];
+      j["bev_inliers"] = lc.bev_inliers;
+      j["keypoint_overlap"] = lc.keypoint_overlap;
+      j["rotation_sd_deg"] = lc.rotation_sd;
+      j["height_spread_m"] = lc.geometry.height_spread;
+      j["azimuth_span_deg"] = lc.geometry.azimuth_span_deg;
+      j["line_spread_m"] = lc.geometry.line_spread;
+    }
     std::vector<double> rows;
     for (int i = 0; i < 4; ++i) {
       for (int k = 0; k < 4; ++k) rows.push_back(t(i, k));

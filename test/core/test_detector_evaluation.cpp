@@ -16,12 +16,23 @@
 namespace ilc {
 namespace {
 
-TEST(PaperSweep, FiveConfigurationsInThePapersOrder) {
+TEST(PaperSweep, FiveConfigurationsInThePapersOrderThenTheBirdsEyeView) {
   LoopDetectorConfig base;
   base.features.vertical_upsample = 2;  // as config/loop_closure.yaml for ORB
   base.exclusion_window = 77;
+  base.bev.enabled = true;  // as config/loop_closure.yaml
+  base.bev.levels = 2;
   const std::vector<EvaluationEntry> sweep = paperSweep(base, "/models/m.onnx");
-  ASSERT_EQ(sweep.size(), 5U);
+  ASSERT_EQ(sweep.size(), 6U);
+  // The paper's five on panoramas only; the sixth is the first with the base's bird's-eye view.
+  for (std::size_t k = 0; k < 5; ++k) EXPECT_FALSE(sweep[k].detector.bev.enabled);
+  EXPECT_EQ(sweep[5].name, "FAST-ORB-HBST+BEV");
+  EXPECT_TRUE(sweep[5].detector.bev.enabled);
+  EXPECT_EQ(sweep[5].detector.bev.levels, 2);
+  EXPECT_EQ(sweep[5].detector.features.type, ExtractorType::kOrb);
+  EXPECT_EQ(sweep[5].detector.index, IndexType::kHbst);
+  base.bev.enabled = false;
+  EXPECT_EQ(paperSweep(base, "/models/m.onnx")[5].name, "FAST-ORB-HBST+BEV");
   const std::vector<std::string> names = {"FAST-ORB-HBST", "FAST-BRISK-HBST", "FAST-ORB-BoW",
                                           "learned-BoW", "FAST-SURF-BoW"};
   const std::vector<ExtractorType> types = {ExtractorType::kOrb, ExtractorType::kBrisk,

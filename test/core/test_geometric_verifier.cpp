@@ -70,11 +70,14 @@ TEST(GeometricVerifier, RecoversAKnownTransformWithHalfTheCorrespondencesWrong) 
     // with 5 cm noise.
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(r.covariance);
     EXPECT_GT(eig.eigenvalues().minCoeff(), 0.0);
-    // The reported covariance is the fit's plus the floors (0.05 m, 0.3 degrees by default).
+    // The reported covariance is the fit's plus the floors (0.035 m and 0.2 degrees by
+    // default, plus 0.015 m and 0.03 degrees per metre between the two sensors).
     const Eigen::Matrix<double, 6, 6> fit = fitCovariance(r.transform, q, m, r.inlier_indices);
-    const double floor_r = std::pow(0.3 * M_PI / 180.0, 2.0);
+    const double apart = r.transform.translation().norm();
+    const double floor_t = std::pow(0.035 + 0.015 * apart, 2.0);
+    const double floor_r = std::pow((0.2 + 0.03 * apart) * M_PI / 180.0, 2.0);
     for (int k = 0; k < 3; ++k) {
-      EXPECT_NEAR(r.covariance(k, k), fit(k, k) + 0.0025, 1e-12);
+      EXPECT_NEAR(r.covariance(k, k), fit(k, k) + floor_t, 1e-12);
       EXPECT_NEAR(r.covariance(k + 3, k + 3), fit(k + 3, k + 3) + floor_r, 1e-12);
     }
     EXPECT_NEAR(r.covariance(0, 5), fit(0, 5), 1e-12);
@@ -85,6 +88,8 @@ TEST(GeometricVerifier, RecoversAKnownTransformWithHalfTheCorrespondencesWrong) 
   c.covariance_scale = 4.0;
   c.min_translation_sd = 0.0;
   c.min_rotation_sd = 0.0;
+  c.translation_sd_per_m = 0.0;
+  c.rotation_sd_per_m = 0.0;
   std::vector<Eigen::Vector3d> q, m;
   makeCorrespondences(pose(1.0, -1.0, 0.05, 0.4), 200, 0.5, 0.05, q, m, 3);
   const VerificationResult r = GeometricVerifier(c).verify(q, m);

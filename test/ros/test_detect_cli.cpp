@@ -91,12 +91,13 @@ TEST_F(DetectCli, ClosuresAndTheBackendsTrajectory) {
   EXPECT_EQ(j["rejected"], 0);
   const std::vector<std::string> rows = closureRows(memory_ + "/closures.csv");
   EXPECT_EQ(rows.size(), j["closures"].get<std::size_t>());
-  // 120 scans of the drive have a true loop (within 5 m, more than 120 scans back; see
-  // test_evaluate_cli); every closure is one of them, so at most 120 scans close a loop, and
-  // the goal of recall at zero wrong closures asks for most of them (at least the paper's
-  // 0.7088 of the 120: 86).
+  // 120 scans of the drive have a true loop within 5 m, 132 within 10 m (more than 120 scans
+  // back; see test_evaluate_cli). The bird's-eye view also closes loops with scans 5-10 m away
+  // (with the right pose: `ilc evaluate` judges every closure of this drive against the ground
+  // truth, all 126 are true loops at 10 m), so at most 132 scans close a loop, and the goal of
+  // recall at zero wrong closures asks for most of the 120 (at least the paper's 0.7088: 86).
   const std::size_t with_closure = j["scans_with_closure"].get<std::size_t>();
-  EXPECT_LE(with_closure, 120U);
+  EXPECT_LE(with_closure, 132U);
   EXPECT_GE(with_closure, 86U);
   // The graph: a vertex per keyframe, an odometry edge between consecutive ones, an edge per
   // closure.

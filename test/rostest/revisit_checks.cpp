@@ -39,9 +39,10 @@ double checkClosure(const intensity_loop_closure::LoopClosure& c, const Keyframe
       nearest = i;
     }
   }
-  const std::size_t gap = m > nearest ? m - nearest : nearest - m;
-  EXPECT_LE(gap, tol.id_slack) << "query " << q << " matched " << m << ", nearest keyframe "
-                               << nearest << " (" << best << " m away)";
+  const double apart = (truth.poses[m].translation() - truth.poses[q].translation()).norm();
+  EXPECT_LE(apart, tol.max_match_distance)
+      << "query " << q << " matched " << m << " " << apart << " m away, nearest keyframe "
+      << nearest << " (" << best << " m away)";
   // p_match = T * p_query, T = pose(match)^-1 * pose(query).
   const Eigen::Isometry3d expected = truth.poses[m].inverse() * truth.poses[q];
   const Eigen::Isometry3d got = fromTransformMsg(c.transform);

@@ -7,6 +7,7 @@
 #include <utility>
 #include <vector>
 
+#include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
 #include "intensity_loop_closure/detector/detector_config.h"
@@ -18,5 +19,18 @@ namespace ilc {
 /// std::invalid_argument for descriptors of different or unsupported formats.
 std::vector<std::pair<int, int>> matchDescriptors(const cv::Mat& query, const cv::Mat& candidate,
                                                   const MatcherConfig& config);
+
+/// @brief Pairs guided by a prior motion (p_candidate = prior * p_query): each query row with a
+/// finite point is offered the candidate rows whose points lie within @p radius metres of its
+/// moved point, and a pair is kept when the two are each other's nearest descriptor among those
+/// offered and within the matcher's distance bound (max_hamming / max_l2; no ratio test: the
+/// prior already rules out the look-alikes elsewhere that the ratio test guards against). The
+/// same pairs for (A, B, prior) and (B, A, prior^-1) up to points exactly at the radius.
+std::vector<std::pair<int, int>> guidedMatches(const cv::Mat& query,
+                                               const std::vector<cv::Point3f>& query_points,
+                                               const cv::Mat& candidate,
+                                               const std::vector<cv::Point3f>& candidate_points,
+                                               const Eigen::Isometry3d& prior, double radius,
+                                               const MatcherConfig& config);
 
 }  // namespace ilc

@@ -8,6 +8,7 @@
 
 #include "intensity_loop_closure/detector/geometric_verifier.h"
 #include "intensity_loop_closure/features/feature_extractor.h"
+#include "intensity_loop_closure/image/bev_image.h"
 #include "intensity_loop_closure/image/projection_config.h"
 #include "intensity_loop_closure/index/hbst/hbst_index.h"
 #include "intensity_loop_closure/refine/icp_refiner.h"
@@ -70,6 +71,10 @@ struct LoopDetectorConfig {
   /// The best this-many candidates by retrieval score are verified (or reported, without
   /// verification).
   int top_k = 5;
+  /// At most this many of a scan's accepted closures are returned, most inliers first (0: all).
+  /// The others are as accepted in the candidates, but a backend given several closures of one
+  /// scan to neighbouring keyframes of the same place counts one measurement several times.
+  int max_closures_per_scan = 1;
   /// Candidates need at least this retrieval score (HBST: fraction of query descriptors matched,
   /// BoW: L1 score, both 0..1).
   double min_score = 0.0;
@@ -79,6 +84,9 @@ struct LoopDetectorConfig {
   VerifierConfig verifier;
   /// Optional GICP refinement of accepted candidates (keyframes then keep a downsampled cloud).
   IcpConfig icp;
+  /// Optional bird's-eye channel: a second image, index and verification path per scan, for
+  /// revisits from the other lane or the opposite direction (bev_image.h).
+  BevConfig bev;
   /// Database directory ("" = in memory only, nothing persists).
   std::string database_dir;
   /// Query the database without inserting (localisation against a saved map).

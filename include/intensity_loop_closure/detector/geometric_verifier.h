@@ -66,14 +66,26 @@ struct VerifierConfig {
   /// pitch, yaw. The fit alone ignores what is common to all pairs (motion within a sweep,
   /// keypoint placement on a pixel grid), so it is far too confident for a backend: on the
   /// simulated drive (seed 1, poses at mid-sweep) the fit alone gives a mean NEES of 220
-  /// (consistent: 6); floors of 0.05 m and 0.3 degrees give 5.6 (0.07 m / 0.3: 3.8; 0.1 m / 0.3:
-  /// 2.7), and the backend's trajectory error 0.166 m.
+  /// (consistent: 6); floors of 0.05 m and 0.3 degrees gave 5.6 (0.07 m / 0.3: 3.8; 0.1 m / 0.3:
+  /// 2.7) with every accepted closure of the panorama pipeline. With the bird's-eye view, one
+  /// closure per scan (the best fit) and the floors growing with the distance (below), 0.05 m /
+  /// 0.3 degrees give 3.6 there and 2.2 on the short route; 0.035 m / 0.2 degrees give 5.0 and
+  /// 3.7 (trajectory errors after the backend 0.166 and 0.109 m).
   double covariance_scale = 1.0;
-  double min_translation_sd = 0.05;  ///< metres
-  double min_rotation_sd = 0.3;      ///< degrees
-  int refine_iterations = 3;         ///< re-fit on the inliers and re-collect them at most this
-                                     ///< often, while the MSAC cost (sum of min(e^2, d^2)) falls
-  uint32_t seed = 42;                ///< RANSAC sampling is deterministic for a seed
+  double min_translation_sd = 0.035;  ///< metres
+  double min_rotation_sd = 0.2;       ///< degrees
+  /// The floors grow by these per metre between the two sensors: the error of a fit grows
+  /// with the change of viewpoint (keypoints of one surface seen from further apart are not
+  /// the same points).
+  /// On the simulated drive (seed 1), with floors of 0.05 m / 0.3 degrees and one closure per
+  /// scan: mean NEES 8.3 without this growth (bird's-eye guided pairs only; trajectory error
+  /// after the backend 0.178 m), 3.4 with 0.025 m / 0.05 degrees (0.157 m); the package's
+  /// configuration 2.6 with 0.025 / 0.05 and 3.6 with 0.015 / 0.03 (0.155 and 0.162 m).
+  double translation_sd_per_m = 0.015;  ///< metres per metre
+  double rotation_sd_per_m = 0.03;      ///< degrees per metre
+  int refine_iterations = 3;            ///< re-fit on the inliers and re-collect them at most this
+                                        ///< often, while the MSAC cost (sum of min(e^2, d^2)) falls
+  uint32_t seed = 42;                   ///< RANSAC sampling is deterministic for a seed
 
   /// @brief Problems naming the parameter, its value and the allowed range; empty when valid.
   std::vector<std::string> validate() const;

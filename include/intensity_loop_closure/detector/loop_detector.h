@@ -19,6 +19,7 @@
 
 #include "intensity_loop_closure/detector/detector_config.h"
 #include "intensity_loop_closure/detector/geometric_verifier.h"
+#include "intensity_loop_closure/features/bev_features.h"
 #include "intensity_loop_closure/features/feature_extractor.h"
 #include "intensity_loop_closure/image/panorama.h"
 #include "intensity_loop_closure/image/point_view.h"
@@ -31,6 +32,7 @@
 namespace ilc {
 
 class PanoramaBuilder;
+struct PlanarFit;
 
 /// @brief The scan cannot be processed: the projection rejects it, or its features do not fit
 /// the detector (descriptor format, one descriptor per keypoint). Nothing was stored or indexed.
@@ -58,6 +60,8 @@ struct LoopCandidate {
   bool accepted = false;
   std::string reason;         ///< why verification rejected it ("" when accepted)
   double icp_fitness = -1.0;  ///< metres^2 when ICP ran, else -1
+  /// Retrieved by the bird's-eye index only (it follows the panorama's candidates).
+  bool from_bev = false;
 };
 
 /// @brief An accepted loop closure, ready for a pose-graph backend.
@@ -78,6 +82,12 @@ struct LoopClosure {
   double keypoint_overlap = 0.0;  ///< keypointOverlap() of the fit over every keypoint
   bool icp_refined = false;       ///< the transform is GICP's (else RANSAC's)
   double icp_fitness = -1.0;      ///< metres^2 when ICP ran, else -1
+  /// Verified on pairs guided by the bird's-eye planar fit (the panorama's own pairs failed).
+  bool bev_guided = false;
+  int bev_inliers = 0;  ///< inliers of the bird's-eye planar fit (0 when it did not run)
+  /// The pose is the bird's-eye planar fit's (with the ground planes): neither the panorama's
+  /// pairs nor the guided ones verified, and inliers is the planar fit's count.
+  bool bev_planar = false;
   /// Pose of the query sensor frame in the match sensor frame (p_match = transform * p_query);
   /// identity without verification.
   Eigen::Isometry3d transform = Eigen::Isometry3d::Identity();
@@ -87,6 +97,11 @@ struct LoopClosure {
   /// Inlier keypoint pairs (query keypoint index, match keypoint index), for drawing.
   std::vector<std::pair<int, int>> inlier_pairs;
 };
+
+/// @brief How a closure's transform was found: "panorama" (the panorama's descriptor pairs),
+/// "bev_guided" (panorama pairs near where the bird's-eye planar fit puts them) or "bev_planar"
+/// (the planar fit alone, with the ground planes).
+std::string closureSource(const LoopClosure& closure);
 
 /// @brief What one process() call produced.
 struct DetectionResult {
@@ -103,9 +118,12 @@ struct DetectionResult {
   std::size_t keypoints = 0;
   std::vector<LoopCandidate> candidates;   ///< retrieved, best retrieval score first
   std::vector<LoopClosure> loop_closures;  ///< accepted, most inliers (or best score) first
+  /// Accepted closures left out beyond max_closures_per_scan (their candidates say accepted).
+  std::size_t closures_suppressed = 0;
   StageTimings timings;
   Panorama panorama;  ///< of the query scan (for display)
   Features features;  ///< of the query scan
+  BevFeatures bev;    ///< of the query scan (empty unless bev.enabled)
 };
 
 /// @brief What the detector holds, for status reports.
@@ -133,6 +151,7 @@ struct StoredKeyframe {
   std::vector<cv::Point3f> points;  ///< per keypoint (NaN when it has none)
   std::vector<cv::Point2f> pixels;  ///< per keypoint, panorama pixels
   std::vector<cv::Point3f> cloud;   ///< downsampled scan for ICP (empty when ICP is off)
+  BevFeatures bev;                  ///< bird's-eye features (empty unless bev.enabled)
 };
 
 /// @brief Receives one line for each notable event (snapshot rebuilt, replayed, written).
@@ -183,8 +202,13 @@ class LoopDetector {
   /// ScanRejected for features of another format or without one descriptor per keypoint.
   DetectionResult processFeatures(Features features, double stamp,
                                   const std::optional<Eigen::Isometry3d>& pose = std::nullopt);
+  /// @brief Same with the scan's bird's-eye features (extractBev()), for bev.enabled.
+  DetectionResult processFeatures(Features features, BevFeatures bev, double stamp,
+                                  const std::optional<Eigen::Isometry3d>& pose = std::nullopt);
   /// @brief Features of @p panorama with this detector's extractor.
   Features extract(const Panorama& panorama) const { return extractor_->extract(panorama); }
+  /// @brief Bird's-eye features of @p panorama (empty when bev.enabled is false).
+  BevFeatures extractBev(const Panorama& panorama) const;
 
   /// @brief Scores and verifies one scan against keyframe @p match_id only, without inserting it
   /// (for `ilc match` and diagnostics): one candidate, verified whatever its score and whether
@@ -193,7 +217,8 @@ class LoopDetector {
 
   /// @brief Writes the held keyframes and the index snapshot now and waits for it (no-op in
   /// memory or read-only mode). Throws StoreError when keyframes stay held, IoError when the
-  /// snapshot cannot be written. The periodic snapshots of process() are written on a background thread.
+  /// snapshot cannot be written. The periodic snapshots of process() are written on a background
+  /// thread.
   void saveSnapshot();
   /// @brief Writes the keyframes held in memory now, whatever the back-off; true when none is
   /// held afterwards.
@@ -225,12 +250,21 @@ class LoopDetector {
   void openDatabase();
   void loadIndex();
   void addToIndex(const StoredKeyframe& keyframe);
-  std::vector<LoopCandidate> retrieve(const Features& features, uint64_t query_id);
+  std::vector<LoopCandidate> retrieve(const Features& features, const BevFeatures& bev,
+                                      uint64_t query_id);
   void verifyCandidates(const Features& features, const std::vector<cv::Point3f>& cloud,
                         DetectionResult& result);
   bool verifyCandidate(const Features& features, const std::vector<cv::Point3f>& cloud,
                        const DetectionResult& result, LoopCandidate& c, LoopClosure& closure) const;
-  DetectionResult processWithCloud(Features features, std::vector<cv::Point3f> cloud, double stamp,
+  struct PairFit;
+  PairFit verifyPairs(const Features& features, const StoredKeyframe& match,
+                      const std::vector<std::pair<int, int>>& pairs) const;
+  PairFit planarClosure(const Features& features, const StoredKeyframe& match,
+                        const std::vector<cv::Point2f>& query_points,
+                        const std::vector<cv::Point2f>& match_points, const PlanarFit& planar,
+                        const Eigen::Isometry3d& pose) const;
+  DetectionResult processWithCloud(Features features, BevFeatures bev,
+                                   std::vector<cv::Point3f> cloud, double stamp,
                                    const std::optional<Eigen::Isometry3d>& pose);
   void log(const std::string& line) const;
   void warn(const std::string& line) const;
@@ -253,6 +287,7 @@ class LoopDetector {
   DetectorLog warn_;
   std::unique_ptr<PanoramaBuilder> builder_;
   std::unique_ptr<FeatureExtractor> extractor_;
+  std::unique_ptr<BevExtractor> bev_extractor_;  ///< when bev.enabled
   std::shared_ptr<const BowVocabulary> vocabulary_;
   std::unique_ptr<Index> index_;
   std::unique_ptr<KeyframeStore> store_;

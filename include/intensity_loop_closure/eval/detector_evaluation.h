@@ -44,7 +44,8 @@ int binaryDescriptorBits(ExtractorType type);
 /// threshold of HBST (hbst.match_distance, in bits) is scaled by the ratio of
 /// the descriptor lengths (BRISK's 512 bits against ORB's 256: twice). @p learned_model is the
 /// learned extractor's ONNX file. The BoW entries' vocabulary_path is left empty for the caller
-/// to fill (see vocabularyKey()).
+/// to fill (see vocabularyKey()). The five have the bird's-eye view off (the paper's method); a
+/// sixth, FAST-ORB-HBST+BEV, is the first with @p base's bird's-eye settings, turned on.
 std::vector<EvaluationEntry> paperSweep(const LoopDetectorConfig& base,
                                         const std::string& learned_model);
 
