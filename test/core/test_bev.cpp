@@ -257,9 +257,9 @@ TEST(BevFeatures, EncodeDecodeRoundTripAndTruncatedBytesAreAnError) {
 }
 
 /// Revisits of the default simulated drive (town, seed 1; rendered without motion within the
-/// sweep, so that the poses are exact) by category: per category 6 queries spread over the
+/// sweep, so that the poses are exact) by category: per category 12 queries spread over the
 /// drive, each against its nearest earlier scan among 30 keyframes of the drive. The issue's
-/// goal is a recall of 0.75 per category with every pose within 0.3 m / 2 degrees.
+/// goal is a recall of 0.75 per category, here with the pose within 0.3 m / 2 degrees.
 class BevRevisitTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -294,14 +294,17 @@ class BevRevisitTest : public ::testing::Test {
     return c;
   }
 
-  /// Queries of @p category: 6 spread evenly over those of the drive.
+  /// Queries of @p category: kQueries spread evenly over those of the drive.
+  static constexpr std::size_t kQueries = 12;
   static std::vector<std::size_t> queries(RevisitCategory category) {
     std::vector<std::size_t> all;
     for (std::size_t k = 0; k < revisits_->size(); ++k) {
       if ((*revisits_)[k].category == category) all.push_back(k);
     }
     std::vector<std::size_t> picked;
-    for (std::size_t i = 0; i < 6 && !all.empty(); ++i) picked.push_back(all[i * all.size() / 6]);
+    for (std::size_t i = 0; i < kQueries && !all.empty(); ++i) {
+      picked.push_back(all[i * all.size() / kQueries]);
+    }
     return picked;
   }
 
@@ -313,19 +316,20 @@ class BevRevisitTest : public ::testing::Test {
     double worst_r = 0.0;
   };
 
-  /// The nearest earlier scans of @p picked and others spread over the drive, 30 keyframes,
-  /// then each query processed; its best closure is judged by the ground truth of the scan it
-  /// matched (an earlier query too is a keyframe then).
-  /// The keyframes for @p picked: their nearest earlier scans, then others spread over the drive.
+  /// The keyframes for @p picked: their nearest earlier scans, then others spread over the
+  /// drive, 30 in all.
   static std::vector<std::size_t> keyframesFor(const std::vector<std::size_t>& picked) {
     std::vector<std::size_t> scans;  // keyframe id -> scan of the drive
     for (const std::size_t q : picked) scans.push_back(*(*revisits_)[q].nearest);
-    for (std::size_t k = 0; scans.size() < 30; k += seq_->scanCount() / 24) {
+    const std::size_t step = seq_->scanCount() / 24;
+    for (std::size_t k = 0; scans.size() < 30 && k < seq_->scanCount(); k += step) {
       if (std::find(scans.begin(), scans.end(), k) == scans.end()) scans.push_back(k);
     }
     return scans;
   }
 
+  /// The keyframes of @p picked, then each query processed; its best closure is judged by the
+  /// ground truth of the scan it matched (an earlier query too is a keyframe then).
   static Outcome run(const std::vector<std::size_t>& picked, bool bev) {
     std::vector<std::size_t> scans = keyframesFor(picked);
     LoopDetector detector(config(bev));
@@ -366,15 +370,15 @@ TEST_F(BevRevisitTest, FindsOtherLaneAndOppositeDirectionRevisitsWithTheirPose) 
        {RevisitCategory::kOtherLaneSameDirection, RevisitCategory::kSameLaneOppositeDirection,
         RevisitCategory::kOtherLaneOppositeDirection}) {
     const std::vector<std::size_t> picked = queries(category);
-    ASSERT_EQ(picked.size(), 6U) << toString(category);
+    ASSERT_EQ(picked.size(), kQueries) << toString(category);
     const Outcome without = run(picked, false);
     const Outcome with = run(picked, true);
-    std::cout << "[ bev ] " << toString(category) << ": found " << with.found << " of 6 ("
-              << with.pose_ok << " within 0.3 m / 2 deg, worst " << with.worst_t << " m "
+    std::cout << "[ bev ] " << toString(category) << ": found " << with.found << " of " << kQueries
+              << " (" << with.pose_ok << " within 0.3 m / 2 deg, worst " << with.worst_t << " m "
               << with.worst_r << " deg); without the bird's-eye view " << without.found << "\n";
-    // The goal: recall 0.75 in each category (5 of 6) with the pose within 0.3 m / 2 degrees
+    // The goal: recall 0.75 in each category (9 of 12) with the pose within 0.3 m / 2 degrees
     // (the tolerance for these revisits), and no closure with a wrong pose.
-    EXPECT_GE(with.pose_ok, 5) << toString(category);
+    EXPECT_GE(with.pose_ok, 9) << toString(category);
     EXPECT_EQ(with.wrong_pose, 0) << toString(category);
     EXPECT_EQ(without.wrong_pose, 0) << toString(category);
   }
@@ -404,7 +408,7 @@ TEST_F(BevRevisitTest, APersistentDatabaseKeepsTheBirdsEyeFeaturesAndIndex) {
   const std::vector<DetectionResult> want = answers(memory);
   int closures = 0;
   for (const DetectionResult& r : want) closures += static_cast<int>(r.loop_closures.size());
-  ASSERT_GE(closures, 3);  // the case reaches the bird's-eye path (the test above: 5 of 6)
+  ASSERT_GE(closures, 3);  // the case reaches the bird's-eye path (the test above: 9 of 12)
 
   const std::string dir = test::makeTempDir("ilc_bev_db");
   LoopDetectorConfig c = config(true);
