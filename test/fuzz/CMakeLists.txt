@@ -30,7 +30,7 @@ target_link_libraries(fuzz_pointcloud2 ${OpenCV_LIBS} ${roscpp_serialization_LIB
 # vocabularies).
 find_package(ZLIB REQUIRED)
 find_package(SQLite3 REQUIRED)
-find_package(OpenCV REQUIRED COMPONENTS core features2d)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc features2d)
 find_package(Eigen3 REQUIRED)
 file(GLOB ILC_INDEX_SOURCES ${ILC}/src/index/hbst/*.cpp ${ILC}/src/index/bow/*.cpp)
 add_executable(fuzz_decoders
@@ -38,6 +38,8 @@ add_executable(fuzz_decoders
   ${ILC}/src/common/binary_io.cpp
   ${ILC}/src/common/statistics.cpp
   ${ILC}/src/features/descriptor_format.cpp
+  ${ILC}/src/features/bev_features.cpp
+  ${ILC}/src/image/bev_image.cpp
   ${ILC}/src/store/keyframe_store.cpp
   ${ILC}/src/store/database_snapshot.cpp
   ${ILC_INDEX_SOURCES})

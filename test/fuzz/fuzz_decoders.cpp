@@ -1,5 +1,5 @@
 // libFuzzer target for the decoders of what the package reads back from disk: a keyframe row's
-// features (SQLite blob), the index snapshot's payload, an HBST tree and a bag-of-words
+// features and bird's-eye features (SQLite blobs), the index snapshot's payload, an HBST tree and a bag-of-words
 // vocabulary. The first byte picks the decoder; the rest is its input. The HBST tree and the
 // vocabulary sit in a checksummed envelope, which random bytes never pass, so the harness wraps
 // the bytes in a valid envelope: the fuzzer explores the decoders, not CRC-32. Any crash, leak
@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "intensity_loop_closure/common/binary_io.h"
+#include "intensity_loop_closure/features/bev_features.h"
 #include "intensity_loop_closure/index/bow/bow_vocabulary.h"
 #include "intensity_loop_closure/index/hbst/hbst_index.h"
 #include "intensity_loop_closure/store/database_snapshot.h"
@@ -21,7 +22,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
   if (size < 1) return 0;
   const std::vector<uint8_t> body(data + 1, data + size);
   try {
-    switch (data[0] % 4) {
+    switch (data[0] % 5) {
       case 0:
         ilc::decodeFeatures(body, "fuzz keyframe");
         break;
@@ -33,6 +34,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
         const std::vector<uint8_t> file = ilc::makeEnvelope(kHbstMagic, 1, body);
         const ilc::HbstIndex index = ilc::HbstIndex::deserialise(file, "fuzz hbst");
         (void)index.descriptorCount();
+        break;
+      }
+      case 3: {
+        const ilc::BevFeatures f = ilc::decodeBevFeatures(body, "fuzz bird's-eye features");
+        (void)f.size();
         break;
       }
       default: {
