@@ -156,6 +156,7 @@ ilc_library(ilc_image
     src/image/panorama.cpp
     src/image/panorama_builder.cpp
     src/image/bev_image.cpp
+    src/image/deskew.cpp
   PUBLIC ilc_common opencv_core opencv_imgproc)
 # Features (Sec. III-B): FAST + ORB / BRISK / SURF, the learned detector and descriptor.
 ilc_library(ilc_features
@@ -287,6 +288,8 @@ set(ILC_CORE_TESTS
   row_filling
   intensity_mapping
   panorama_builder
+  # motion within a sweep (issue 23)
+  deskew
   io_readers
   real_scans_kitti
   synthetic_scan

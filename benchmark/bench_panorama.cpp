@@ -1,10 +1,12 @@
 // Time to build a panorama from an OS1-64-sized cloud (64 x 1024 = 65,536 points) on each
-// projection path: projection alone and the whole build (row filling and intensity mapping).
+// projection path: projection alone and the whole build (row filling and intensity mapping);
+// and to deskew such a cloud (driver times) and a KITTI scan (times from the azimuth).
 #include <benchmark/benchmark.h>
 
 #include <cmath>
 #include <random>
 
+#include "intensity_loop_closure/image/deskew.h"
 #include "intensity_loop_closure/image/panorama_builder.h"
 #include "intensity_loop_closure/image/spherical_projection.h"
 #include "test_data.h"
@@ -106,6 +108,43 @@ void kittiBuild(benchmark::State& state) {
                           static_cast<int64_t>(b.size()));
 }
 
+/// Deskewing at 10 m/s turning at 0.5 rad/s: an OS1-64 cloud with ouster_ros column times, and
+/// KITTI scan 0 (124,668 points) with times from the azimuth.
+ilc::SweepMotion turning() {
+  ilc::SweepMotion m;
+  m.linear = Eigen::Vector3d(10.0, 0.0, 0.0);
+  m.angular = Eigen::Vector3d(0.0, 0.0, 0.5);
+  return m;
+}
+
+void runDeskew(benchmark::State& state, const PointBuffer& b) {
+  const ilc::DeskewConfig config;
+  ilc::DeskewedScan d;  // its arrays reused, as the nodelet and ilc evaluate do
+  for (auto _ : state) {
+    ilc::deskew(b.view(), turning(), config, d);
+    benchmark::DoNotOptimize(d.view.x);
+  }
+  state.SetItemsProcessed(static_cast<int64_t>(state.iterations()) *
+                          static_cast<int64_t>(b.size()));
+}
+
+void deskewOs1(benchmark::State& state) {
+  PointBuffer b = os1Scan();
+  b.time.resize(b.size());
+  for (std::size_t i = 0; i < b.size(); ++i) {
+    b.time[i] = static_cast<float>(i % 1024) * 0.1f / 1024.0f;  // column times, as ouster_ros
+  }
+  runDeskew(state, b);
+}
+
+void deskewKitti(benchmark::State& state) {
+  if (ilc::test::sharedDataDir().empty()) {
+    state.SkipWithError("shared data not found");
+    return;
+  }
+  runDeskew(state, ilc::test::loadKittiScan(0));
+}
+
 BENCHMARK_CAPTURE(projectOnly, organised, ilc::ProjectionMode::kOrganised)
     ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(projectOnly, ring, ilc::ProjectionMode::kRing)->Unit(benchmark::kMillisecond);
@@ -117,6 +156,8 @@ BENCHMARK_CAPTURE(fullBuild, ring, ilc::ProjectionMode::kRing)->Unit(benchmark::
 BENCHMARK_CAPTURE(fullBuild, spherical, ilc::ProjectionMode::kSpherical)
     ->Unit(benchmark::kMillisecond);
 BENCHMARK(kittiBuild)->Unit(benchmark::kMillisecond);
+BENCHMARK(deskewOs1)->Unit(benchmark::kMillisecond);
+BENCHMARK(deskewKitti)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -50,7 +50,8 @@ matcher:                  # query-candidate descriptor pairs for verification
 verifier:                 # RANSAC on 3D-3D pairs (the keypoints' 3D points)
   max_iterations: 500
   inlier_distance: 0.5    # metres
-  min_inliers: 15
+  min_inliers: 20         # unrelated real scans reach 14-16 (KITTI, Ouster); a near-identity pose
+                          # between two streets of one width reached 18 on another town
   min_inlier_ratio: 0.25
   max_rotation_sd: 0.5    # degrees, sd of the rotation about its least determined axis (0 = off)
   # Degenerate inlier sets (0 = off); each measured in both scans, the worse decides:
@@ -91,6 +92,18 @@ bev:                      # the bird's-eye view: a second image, index and verif
   guided_radius: 1.5      # planar motion puts them (metres) and verified as above
   min_accept_inliers: 40  # a planar fit this strong, its inliers spread over min_spread metres, is
   min_spread: 3.0         # a closure on its own when the panorama's pairs do not verify (0 = never)
+
+deskew:                   # motion within a sweep: each point moved to the start of its sweep,
+                          # the time of a keyframe's stamp and pose (doc/pipeline.md#deskewing)
+  enabled: true           # whenever the motion is known: tf (nodelet), --odometry (ilc evaluate,
+                          # ilc detect), --velocity-a/-b (ilc match); else scans are used as measured
+  sweep_period: 0.1       # seconds per revolution (0.05 for 20 Hz modes): the motion's span
+  azimuth_times: true     # clouds without per-point times (KITTI): times from the azimuth, with
+  clockwise: true         # the rotation seen from above, where the sweep starts and ends, and the
+  start_azimuth_deg: 180.0  # azimuth faced at the cloud's stamp (degrees, x forward, y left;
+  stamp_azimuth_deg: 0.0    # KITTI's: starts at the rear, stamped facing forward)
+  max_speed: 60.0         # m/s and deg/s: a faster motion is taken for a bad pose and the scan is
+  max_turn_rate_deg: 180.0  # used as measured
 
 icp:                      # optional GICP refinement (PCL) of accepted candidates
   enabled: false          # true: keyframes also keep a voxel-downsampled cloud

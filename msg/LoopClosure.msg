@@ -1,8 +1,14 @@
 # One verified loop closure: the query scan (the one just processed) closes a loop with an
 # earlier keyframe (the match). Everything a pose-graph backend needs to add the edge.
 
-# stamp: acquisition time of the query scan (header.stamp of its PointCloud2); frame_id: the
-# sensor frame of the query scan (header.frame_id of its PointCloud2).
+# stamp: the start of the query scan's sweep: its earliest point time (the PointCloud2's
+# header.stamp for ouster_ros, velodyne_pointcloud and ilc simulate; for clouds without
+# per-point times, the cloud's stamp, or where the azimuth says the sweep starts when they were
+# deskewed: deskew.start_azimuth_deg and stamp_azimuth_deg, KITTI's by default, half a sweep
+# before the stamp). The points were
+# deskewed to that time when a pose source gave the motion over the sweep, and `transform` is
+# between the two sensor frames at the starts of their sweeps. frame_id: the sensor frame of the
+# query scan (header.frame_id of its PointCloud2).
 std_msgs/Header header
 
 # Keyframe ids in the database (0-based, unique across sessions; in read-only mode the query's
@@ -13,7 +19,7 @@ uint64 match_id
 # were recorded in; they differ for a loop against a previous run.
 uint32 query_session
 uint32 match_session
-# Acquisition time of the matched keyframe's scan (seconds since the epoch, as stored).
+# The start of the matched keyframe's sweep (seconds since the epoch, as stored).
 time match_stamp
 
 # Retrieval score of the match (unitless, in [0, 1]; HBST: fraction of query descriptors with a

@@ -2,8 +2,9 @@
 # the scan closes no loop). Published for every processed scan, so that a subscriber also
 # learns which scans were processed and under which keyframe id.
 
-# stamp: acquisition time of the query scan (header.stamp of its PointCloud2); frame_id: the
-# sensor frame of the query scan.
+# stamp: the query keyframe's time, the start of its sweep (as LoopClosure.header.stamp: the
+# PointCloud2's header.stamp for ouster_ros, velodyne_pointcloud and ilc simulate); frame_id:
+# the sensor frame of the query scan.
 std_msgs/Header header
 # Keyframe id given to the scan (0-based, unique across sessions) and its session id (1-based).
 uint64 query_id

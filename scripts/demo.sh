@@ -84,10 +84,11 @@ if [[ -z "${ILC_MODELS_DIR:-}" || ! -f "$ILC_MODELS_DIR/alike_t/alike_t.onnx" ]]
 fi
 echo "demo: ilc evaluate --sweep paper (5 configurations, verification off and on)"
 rm -rf "$out/evaluation"
-# Poses are taken at mid-sweep (the simulator stamps a sweep at its start); the odometry feeds
-# the reference pose-graph backend, which shows what each configuration's closures do to a map.
+# The odometry deskews every scan to the start of its sweep (the time of its stamp and of the
+# simulator's ground truth) and feeds the reference pose-graph backend, which shows what each
+# configuration's closures do to a map.
 "$ilc" evaluate "$out/drive/sequence.bag" --ground-truth "$out/drive/ground_truth_tum.txt" \
-  --odometry "$out/drive/odometry_tum.txt" --stamp-offset 0.05 --stamp-tolerance 0.1 \
+  --odometry "$out/drive/odometry_tum.txt" --stamp-tolerance 0.1 \
   --sweep paper --train-input "$out/training_drive/sequence.bag" --out "$out/evaluation" \
   >"$out/evaluation.log"
 python3 - "$out/evaluation/summary.json" <<'PY'

@@ -42,6 +42,7 @@ std::vector<std::string> LoopDetectorConfig::validate() const {
   for (const std::string& p : verifier.validate()) add("verifier." + p);
   for (const std::string& p : icp.validate()) add(p);
   for (const std::string& p : bev.validate()) add(p);
+  for (const std::string& p : deskew.validate()) add(p);
   if (exclusion_window < 0) {
     add(describeProblem("exclusion_window", std::to_string(exclusion_window), "0 or more scans"));
   }

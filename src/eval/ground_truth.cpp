@@ -286,4 +286,37 @@ PoseAssociation associatePoses(const std::vector<double>& stamps,
   return out;
 }
 
+namespace {
+
+/// The pose at @p t: at a stamp of the track, or interpolated between two that bracket it within
+/// @p tolerance.
+std::optional<Eigen::Isometry3d> bracketedPose(const std::vector<StampedPose>& sorted, double t,
+                                               double tolerance) {
+  const auto after =
+      std::lower_bound(sorted.begin(), sorted.end(), t,
+                       [](const StampedPose& p, double stamp) { return p.stamp < stamp; });
+  if (after != sorted.end() && after->stamp - t <= kExactSeconds) return after->pose;
+  if (after != sorted.begin() && t - (after - 1)->stamp <= kExactSeconds) return (after - 1)->pose;
+  if (after == sorted.end() || after == sorted.begin()) return std::nullopt;
+  PoseAssociation counts;
+  if (t - (after - 1)->stamp > tolerance || after->stamp - t > tolerance) return std::nullopt;
+  return associatePose(sorted, t, tolerance, counts);
+}
+
+}  // namespace
+
+std::optional<SweepMotion> sweepMotion(const std::vector<StampedPose>& sorted, double t,
+                                       double period, double tolerance) {
+  checkTolerance(tolerance);
+  if (!(period > 0.0)) throw std::invalid_argument("sweepMotion needs a period > 0");
+  for (const double a : {t, t - period}) {
+    const auto pa = bracketedPose(sorted, a, tolerance);
+    if (!pa) continue;
+    if (const auto pb = bracketedPose(sorted, a + period, tolerance)) {
+      return SweepMotion::between(*pa, a, *pb, a + period);
+    }
+  }
+  return std::nullopt;
+}
+
 }  // namespace ilc

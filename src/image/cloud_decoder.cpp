@@ -167,6 +167,15 @@ PointBuffer decodeCloud(const RawCloud& cloud, const DecodeOptions& options, Dec
                            (t == FieldType::kFloat32 ? "float32" : "float64"));
     }
   }
+  const CloudField* ft = nullptr;
+  if (options.time_field == "auto") {
+    for (const char* name : {"t", "time", "timestamp"}) {
+      if ((ft = findField(cloud, name)) != nullptr) break;
+    }
+  } else if (options.time_field != "none" && !options.time_field.empty()) {
+    ft = findField(cloud, options.time_field);  // absent: the scan has no per-point times
+  }
+  if (ft != nullptr) checkField(cloud, *ft);
   const uint64_t min_row = static_cast<uint64_t>(cloud.width) * cloud.point_step;
   if (cloud.row_step < min_row) {
     throw CloudError(CloudErrorCode::kBadLayout, "row_step " + std::to_string(cloud.row_step) +
@@ -192,6 +201,20 @@ PointBuffer decodeCloud(const RawCloud& cloud, const DecodeOptions& options, Dec
   DecodeStats local;
   local.points = static_cast<std::size_t>(n);
   local.has_ring = fr != nullptr;
+  if (ft != nullptr) {
+    out.time.resize(static_cast<std::size_t>(n));
+    local.time_field = ft->name;
+  }
+  const bool time_seconds =
+      ft != nullptr && (ft->datatype == static_cast<uint8_t>(FieldType::kFloat32) ||
+                        ft->datatype == static_cast<uint8_t>(FieldType::kFloat64));
+  // Absolute times (seconds since the epoch) are made relative to the stamp, or, without one,
+  // to the first point, in double precision before they become floats.
+  double time_origin = 0.0;
+  if (time_seconds && cloud.data != nullptr && cloud.data_size >= cloud.point_step) {
+    const double first = readAsDouble(cloud.data + ft->offset, ft->datatype);
+    if (std::abs(first) > 1e6) time_origin = options.stamp > 0.0 ? options.stamp : first;
+  }
   const bool xyz_float = fx.datatype == 7 && fy.datatype == 7 && fz.datatype == 7;
   const bool intensity_float = fi != nullptr && fi->datatype == 7;
   std::size_t valid = 0;
@@ -220,6 +243,10 @@ PointBuffer decodeCloud(const RawCloud& cloud, const DecodeOptions& options, Dec
       out.y[i] = y;
       out.z[i] = z;
       out.intensity[i] = intensity;
+      if (ft != nullptr) {
+        const double t = readAsDouble(p + ft->offset, ft->datatype);
+        out.time[i] = static_cast<float>(time_seconds ? t - time_origin : t * 1e-9);
+      }
       if (fr != nullptr) {
         const double ring = readAsDouble(p + fr->offset, fr->datatype);
         out.ring[i] = ring < 0.0 || ring > 65535.0 ? uint16_t{65535} : static_cast<uint16_t>(ring);

@@ -12,6 +12,7 @@ void PointBuffer::resize(std::size_t n, bool with_ring, bool with_column) {
   valid.assign(n, 1);
   ring.resize(with_ring ? n : 0);
   column.resize(with_column ? n : 0);
+  time.clear();
   height = 1;
   width = static_cast<uint32_t>(n);
 }
@@ -26,6 +27,7 @@ PointView PointBuffer::view() const {
   v.ring = ring.empty() ? nullptr : ring.data();
   v.column = column.empty() ? nullptr : column.data();
   v.valid = valid.empty() ? nullptr : valid.data();
+  v.time = time.size() == x.size() && !time.empty() ? time.data() : nullptr;
   v.height = height;
   v.width = width;
   return v;
@@ -45,6 +47,7 @@ PointBuffer PointBuffer::fromView(const PointView& view) {
   if (view.column != nullptr) {
     std::copy_n(view.column, n, out.column.begin());
   }
+  if (view.time != nullptr) out.time.assign(view.time, view.time + n);
   for (std::size_t i = 0; i < n; ++i) {
     out.valid[i] = static_cast<uint8_t>(view.isValid(i) ? 1 : 0);
   }

@@ -196,8 +196,11 @@ DecodeOptions decodeOptionsFromYaml(const YAML::Node& node, DecodeOptions base) 
     in.read("ring_field", base.ring_field);
     in.read("use_ring", base.use_ring);
     in.read("require_intensity", base.require_intensity);
+    in.read("time_field", base.time_field);
   });
   if (base.intensity_field.empty()) throw ConfigError("cloud.intensity_field must not be empty");
+  if (base.time_field.empty())
+    throw ConfigError("cloud.time_field must not be empty (\"auto\", \"none\" or a field name)");
   return base;
 }
 
@@ -451,6 +454,17 @@ DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::str
         n.read("min_accept_inliers", b.min_accept_inliers);
         n.read("min_spread", b.min_spread);
         n.read("guided_radius", b.guided_radius);
+      });
+      in.section("deskew", [&](Section& n) {
+        DeskewConfig& c = d.deskew;
+        n.read("enabled", c.enabled);
+        n.read("azimuth_times", c.azimuth_times);
+        n.read("clockwise", c.clockwise);
+        n.read("start_azimuth_deg", c.start_azimuth_deg);
+        n.read("stamp_azimuth_deg", c.stamp_azimuth_deg);
+        n.read("sweep_period", c.sweep_period);
+        n.read("max_speed", c.max_speed);
+        n.read("max_turn_rate_deg", c.max_turn_rate_deg);
       });
       in.read("database_dir", d.database_dir);
       in.read("read_only", d.read_only);

@@ -34,6 +34,9 @@ intensity_loop_closure::LoopClosure toLoopClosureMsg(const LoopClosure& c,
                                                      const std::string& index) {
   intensity_loop_closure::LoopClosure m;
   m.header = header;
+  // The start of the query's sweep (the keyframe's stamp), which the points were deskewed to;
+  // the cloud's own stamp for sensors stamped there (ouster_ros, ilc simulate).
+  if (c.query_stamp > 0.0) m.header.stamp = ros::Time(c.query_stamp);
   m.query_id = c.query_id;
   m.match_id = c.match_id;
   m.query_session = c.query_session;

@@ -1,5 +1,6 @@
 #include "intensity_loop_closure/ros/loop_closure_nodelet.h"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -86,7 +87,12 @@ class LoopClosureNodelet::Impl {
   void reject(const std::string& cause, const std::string& message);
   /// A problem with the cloud's size for the configured sensor, or "".
   std::string sizeProblem(const PointBuffer& points) const;
-  std::optional<Eigen::Isometry3d> lookupPose(const std_msgs::Header& header);
+  /// The pose of the cloud's frame in fixed_frame at @p stamp, waiting up to @p timeout seconds.
+  std::optional<Eigen::Isometry3d> lookupPose(const std::string& frame, const ros::Time& stamp,
+                                              double timeout);
+  /// The motion over the sweep that starts at @p reference, with pose @p pose there (from tf).
+  std::optional<SweepMotion> sweepMotionAt(const std::string& frame, double reference,
+                                           const Eigen::Isometry3d& pose);
   void publishMatches(const DetectionResult& result, const std_msgs::Header& header,
                       const std::vector<cv::Point2f>& match_pixels);
   void publishMarkers(const ros::Time& stamp, bool force);
@@ -123,12 +129,15 @@ class LoopClosureNodelet::Impl {
   std::vector<std::pair<uint64_t, uint64_t>> loop_edges_;
   Clock::time_point last_markers_{};
   bool tf_failing_ = false;
+  std::optional<std::pair<double, Eigen::Isometry3d>> last_pose_;  ///< previous scan's, for deskew
+  DeskewedScan deskewed_;
 
   // Counters and timings, read by get_status (stats_mutex_).
   std::atomic<uint64_t> received_{0};
   mutable std::mutex stats_mutex_;
   uint64_t processed_ = 0, rejected_ = 0, errors_ = 0, loop_closures_ = 0;
   std::map<std::string, uint64_t> rejected_by_cause_;
+  std::map<std::string, uint64_t> deskew_outcomes_;
   std::string last_rejection_;
   DetectorStatus detector_status_;
   std::vector<TimingWindow> timings_;
@@ -299,15 +308,16 @@ std::string LoopClosureNodelet::Impl::sizeProblem(const PointBuffer& points) con
   return out.str();
 }
 
-std::optional<Eigen::Isometry3d> LoopClosureNodelet::Impl::lookupPose(
-    const std_msgs::Header& header) {
+std::optional<Eigen::Isometry3d> LoopClosureNodelet::Impl::lookupPose(const std::string& frame,
+                                                                      const ros::Time& stamp,
+                                                                      double timeout) {
   const NodeletOptions& o = settings_.options;
   if (!tf_buffer_) return std::nullopt;
   try {
-    const geometry_msgs::TransformStamped t = tf_buffer_->lookupTransform(
-        o.fixed_frame, header.frame_id, header.stamp, ros::Duration(o.tf_timeout));
+    const geometry_msgs::TransformStamped t =
+        tf_buffer_->lookupTransform(o.fixed_frame, frame, stamp, ros::Duration(timeout));
     if (tf_failing_) {
-      NODELET_INFO("tf: the pose of '%s' in '%s' is available again", header.frame_id.c_str(),
+      NODELET_INFO("tf: the pose of '%s' in '%s' is available again", frame.c_str(),
                    o.fixed_frame.c_str());
       tf_failing_ = false;
     }
@@ -315,13 +325,39 @@ std::optional<Eigen::Isometry3d> LoopClosureNodelet::Impl::lookupPose(
   } catch (const tf2::TransformException& e) {
     if (!tf_failing_) {
       NODELET_WARN(
-          "tf: no pose of '%s' in fixed_frame '%s' at %.3f (%s); keyframes get no pose and "
-          "loop_markers are skipped until it is available",
-          header.frame_id.c_str(), o.fixed_frame.c_str(), header.stamp.toSec(), e.what());
+          "tf: no pose of '%s' in fixed_frame '%s' at %.3f (%s); keyframes get no pose, scans "
+          "are not deskewed and loop_markers are skipped until it is available",
+          frame.c_str(), o.fixed_frame.c_str(), stamp.toSec(), e.what());
       tf_failing_ = true;
     }
     return std::nullopt;
   }
+}
+
+std::optional<SweepMotion> LoopClosureNodelet::Impl::sweepMotionAt(const std::string& frame,
+                                                                   double reference,
+                                                                   const Eigen::Isometry3d& pose) {
+  const DeskewConfig& d = settings_.detector.detector.deskew;
+  const std::string& fixed = settings_.options.fixed_frame;
+  const double end = reference + d.sweep_period;
+  // The pose at the end of the sweep when tf has it already (no wait: an odometry published at
+  // the scan rate has it only with the next scan); else constant velocity from the previous
+  // scan's pose.
+  std::optional<SweepMotion> motion;
+  if (tf_buffer_ && tf_buffer_->canTransform(fixed, frame, ros::Time(end))) {
+    try {
+      const geometry_msgs::TransformStamped t =
+          tf_buffer_->lookupTransform(fixed, frame, ros::Time(end));
+      motion = SweepMotion::between(pose, reference, fromTransformMsg(t.transform), end);
+    } catch (const tf2::TransformException&) {
+    }
+  }
+  if (!motion && last_pose_ && reference - last_pose_->first > 1e-3 &&
+      reference - last_pose_->first <= 3.0 * d.sweep_period) {
+    motion = SweepMotion::between(last_pose_->second, last_pose_->first, pose, reference);
+  }
+  last_pose_ = std::make_pair(reference, pose);
+  return motion;
 }
 
 void LoopClosureNodelet::Impl::processScan(const QueuedScan& scan) {
@@ -340,8 +376,30 @@ void LoopClosureNodelet::Impl::processScan(const QueuedScan& scan) {
     reject("wrong_size", describeCloud(msg) + ": " + size_problem);
     return;
   }
-  const double conversion_ms = msSince(start);
-  const std::optional<Eigen::Isometry3d> pose = lookupPose(msg.header);
+  // The scan is taken at the start of its sweep (deskew.h): its pose from tf there, and its
+  // points moved there with the motion over the sweep when tf gives it.
+  const DeskewConfig& deskew_config = settings_.detector.detector.deskew;
+  // (Not before time 0: ros::Time cannot hold it, e.g. a cloud stamped 0 with azimuth times.)
+  const double sweep_start =
+      std::max(0.0, msg.header.stamp.toSec() + sweepReferenceOffset(points.view(), deskew_config));
+  std::optional<Eigen::Isometry3d> pose =
+      lookupPose(msg.header.frame_id, ros::Time(sweep_start), o.tf_timeout);
+  std::optional<SweepMotion> motion;
+  if (pose && deskew_config.enabled) {
+    motion = sweepMotionAt(msg.header.frame_id, sweep_start, *pose);
+  }
+  DeskewedScan& deskewed = deskewed_;  // its arrays reused scan after scan
+  deskew(points.view(), motion, deskew_config, deskewed);
+  // A cloud without per-point times left as measured keeps its own stamp, and its pose there.
+  const double reference = std::max(0.0, msg.header.stamp.toSec() + deskewed.reference_offset);
+  if (pose && reference != sweep_start) {
+    pose = lookupPose(msg.header.frame_id, ros::Time(reference), o.tf_timeout);
+  }
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    ++deskew_outcomes_[toString(deskewed.outcome)];
+  }
+  const double conversion_ms = msSince(start);  // conversion and deskewing
 
   DetectionResult result;
   std::vector<cv::Point2f> match_pixels;
@@ -349,7 +407,7 @@ void LoopClosureNodelet::Impl::processScan(const QueuedScan& scan) {
   {
     std::lock_guard<std::mutex> lock(detector_mutex_);
     try {
-      result = detector_->process(points.view(), msg.header.stamp.toSec(), pose);
+      result = detector_->process(deskewed.view, reference, pose);
     } catch (const ScanRejected& e) {
       // Nothing was stored. Other exceptions (index, memory) are errors, counted by the worker;
       // they leave store and index as they were, so the next scan goes on.
@@ -374,8 +432,12 @@ void LoopClosureNodelet::Impl::processScan(const QueuedScan& scan) {
   }
 
   const double latency_ms = msSince(scan.arrival);
+  // Stamped with the keyframe's time, the start of the sweep (the cloud's stamp for ouster_ros,
+  // velodyne_pointcloud and ilc simulate): a backend takes the keyframe's pose there.
+  std_msgs::Header keyframe_header = msg.header;
+  keyframe_header.stamp = ros::Time(reference);
   closures_pub_.publish(
-      toLoopClosureArrayMsg(result, msg.header, extractor_name_, index_name_, latency_ms));
+      toLoopClosureArrayMsg(result, keyframe_header, extractor_name_, index_name_, latency_ms));
 
   if (o.publish_panorama && panorama_pub_.getNumSubscribers() > 0) {
     panorama_pub_.publish(
@@ -501,6 +563,10 @@ bool LoopClosureNodelet::Impl::onStatus(intensity_loop_closure::GetStatus::Reque
     res.rejected_counts.push_back(count);
   }
   res.last_rejection = last_rejection_;
+  for (const auto& [outcome, count] : deskew_outcomes_) {
+    res.deskew_outcomes.push_back(outcome);
+    res.deskew_counts.push_back(count);
+  }
   res.errors = errors_;
   res.keyframes = detector_status_.keyframes;
   res.loop_closures = loop_closures_;

@@ -25,7 +25,9 @@ RawCloud rawCloudOf(const sensor_msgs::PointCloud2& msg) {
 
 PointBuffer fromPointCloud2(const sensor_msgs::PointCloud2& msg, const DecodeOptions& options,
                             DecodeStats* stats) {
-  return decodeCloud(rawCloudOf(msg), options, stats);
+  DecodeOptions with_stamp = options;
+  with_stamp.stamp = msg.header.stamp.toSec();  // for absolute per-point times
+  return decodeCloud(rawCloudOf(msg), with_stamp, stats);
 }
 
 }  // namespace ilc

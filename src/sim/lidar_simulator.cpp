@@ -101,7 +101,9 @@ void LidarSimulator::scan(const PoseFunction& pose_at, double stamp, uint64_t sc
         t_pix += 1e-6 * lidar_.firing_offset_us[static_cast<std::size_t>(r)];
       }
       const std::size_t i = out.index(r, col);
-      out.time[i] = static_cast<float>(t_pix);
+      // Without motion distortion the scan is cast from one pose, as if measured at one
+      // instant: its points carry that instant, so that deskewing leaves them where they are.
+      out.time[i] = config_.motion_distortion ? static_cast<float>(t_pix) : 0.0f;
       out.x[i] = out.y[i] = out.z[i] = nan;
       const Eigen::Vector3f dir_sensor = dirs_[i];
       const Eigen::Vector3f dir = rot * dir_sensor;

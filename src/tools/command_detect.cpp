@@ -36,7 +36,8 @@ struct DetectOptions {
   std::string config;
   std::string database;
   bool read_only = false;
-  std::string odometry;  ///< TUM file of the poses the scans come with ("" = none)
+  bool no_deskew = false;  ///< leave the scans as measured even with --odometry
+  std::string odometry;    ///< TUM file of the poses the scans come with ("" = none)
   double stamp_tolerance = 0.05;
   double rate = 10.0;  ///< Hz, for inputs without stamps (KITTI .bin, PCD)
   int exclusion_window = -1;
@@ -119,6 +120,7 @@ void runDetect(DetectOptions o) {
     throw std::invalid_argument("--read-only needs --database (a database to localise against)");
   }
   if (o.exclusion_window >= 0) config.exclusion_window = o.exclusion_window;
+  if (o.no_deskew) config.deskew.enabled = false;
   std::filesystem::create_directories(o.out);
 
   std::vector<StampedPose> odometry;
@@ -153,6 +155,8 @@ void runDetect(DetectOptions o) {
   std::string sensor;
   ClosureGraph graph;
   bool stamps_synthetic = false;
+  std::map<std::string, std::size_t> deskew_outcomes;
+  DeskewedScan deskewed;
   forEachScan(o.input, o.topic, o.sensor, o.max_scans, [&](LoadedScan& scan, std::size_t i) {
     if (!detector) {
       config.projection = scan.preset.projection;
@@ -169,15 +173,24 @@ void runDetect(DetectOptions o) {
     }
     // KITTI scans and PCD files have no stamps: the sensor's rate gives them.
     if (i == 0) stamps_synthetic = scan.stamp == 0.0;
-    const double stamp = stamps_synthetic ? static_cast<double>(i) / o.rate : scan.stamp;
-    std::optional<Eigen::Isometry3d> pose;
+    const double scan_stamp = stamps_synthetic ? static_cast<double>(i) / o.rate : scan.stamp;
+    // A keyframe is taken at the start of its sweep, deskewed to it when the odometry gives the
+    // motion over the sweep (deskew.h).
+    const PointView view = scan.points.view();
+    const double start = scan_stamp + sweepReferenceOffset(view, config.deskew);
+    std::optional<SweepMotion> motion;
     if (!odometry.empty()) {
-      pose = associatePose(odometry, stamp, o.stamp_tolerance, association);
+      motion = sweepMotion(odometry, start, config.deskew.sweep_period, o.stamp_tolerance);
     }
+    deskew(view, motion, config.deskew, deskewed);  // its arrays reused scan after scan
+    ++deskew_outcomes[toString(deskewed.outcome)];
+    const double stamp = scan_stamp + deskewed.reference_offset;
+    std::optional<Eigen::Isometry3d> pose;
+    if (!odometry.empty()) pose = associatePose(odometry, stamp, o.stamp_tolerance, association);
     ++scans;
     DetectionResult r;
     try {
-      r = detector->process(scan.points.view(), stamp, pose);
+      r = detector->process(deskewed.view, stamp, pose);
     } catch (const std::invalid_argument& e) {
       ++rejected;
       std::cerr << "ilc detect: rejected " << scan.source << ": " << e.what() << "\n";
@@ -230,6 +243,9 @@ void runDetect(DetectOptions o) {
   j["scans_with_closure"] = with_closure;
   j["closures"] = closures.size();
   j["stamps"] = stamps_synthetic ? "from --rate (the input has none)" : "the input's";
+  j["deskew"] = {{"enabled", config.deskew.enabled},
+                 {"reference", "start of the sweep"},
+                 {"outcomes", deskew_outcomes}};
   j["median_ms"] = total_ms.empty() ? 0.0 : quantile(total_ms, 0.5);
   j["p95_ms"] = total_ms.empty() ? 0.0 : quantile(total_ms, 0.95);
   nlohmann::json db;
@@ -310,6 +326,9 @@ void addDetectCommand(CLI::App& app) {
   cmd->add_option("--database", o->database,
                   "Keep the keyframes in a persistent database in DIR, or continue the one there "
                   "(default: in memory)");
+  cmd->add_flag("--no-deskew", o->no_deskew,
+                "With --odometry: leave the scans as measured instead of moving every point to "
+                "the start of its sweep (deskew: in the configuration)");
   cmd->add_flag("--read-only", o->read_only,
                 "Query the --database without adding keyframes (localisation against a map)");
   cmd->add_option("--odometry", o->odometry,

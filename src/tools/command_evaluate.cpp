@@ -24,6 +24,7 @@
 #include "commands.h"
 #include "input_loader.h"
 #include "intensity_loop_closure/backend/pose_graph.h"
+#include "intensity_loop_closure/common/statistics.h"
 #include "intensity_loop_closure/eval/closure_evaluation.h"
 #include "intensity_loop_closure/eval/detector_evaluation.h"
 #include "intensity_loop_closure/eval/evaluation.h"
@@ -44,7 +45,8 @@ struct EvaluateOptions {
   std::string ground_truth;
   std::string gt_format;  ///< "" = tum for bags, kitti for KITTI folders
   std::string times;
-  std::string odometry;  ///< TUM file of the odometry the scans come with ("" = none)
+  std::string odometry;    ///< TUM file of the odometry the scans come with ("" = none)
+  bool no_deskew = false;  ///< leave the scans as measured even with --odometry
   OdometryNoise odometry_noise;
   PoseGraphConfig backend;
   double stamp_tolerance = 0.05;
@@ -467,6 +469,18 @@ void runEvaluate(const EvaluateOptions& o) {
   Progress progress("evaluating " + std::to_string(entries.size()) + " configuration" +
                         (entries.size() == 1 ? "" : "s"),
                     !o.quiet);
+  // The odometry the scans come with: the motion within each sweep, and the reference backend.
+  std::vector<StampedPose> odometry_track;
+  if (!o.odometry.empty()) {
+    odometry_track = readGroundTruth(o.odometry, PoseFormat::kTum);
+    std::sort(odometry_track.begin(), odometry_track.end(),
+              [](const StampedPose& a, const StampedPose& b) { return a.stamp < b.stamp; });
+  }
+  DeskewConfig deskew_config = entries.front().detector.deskew;
+  if (o.no_deskew) deskew_config.enabled = false;
+  std::map<std::string, std::size_t> deskew_outcomes;
+  std::vector<double> deskew_ms, deskew_shift;
+  DeskewedScan deskewed;
   std::vector<double> stamps;
   forEachScan(o.input, o.topic, &preset, n_train, n_eval, [&](LoadedScan& scan, std::size_t i) {
     double stamp = scan.stamp;
@@ -478,7 +492,22 @@ void runEvaluate(const EvaluateOptions& o) {
                                  " lines, too few for scan " + scan.source);
       stamp = kitti_times[n];
     }
-    evaluation.process(scan.points.view(), stamp);
+    // Every scan is taken at the start of its sweep, deskewed to it when the odometry gives the
+    // motion over the sweep (deskew.h).
+    const PointView view = scan.points.view();
+    const double start = stamp + sweepReferenceOffset(view, deskew_config);
+    const auto t_deskew = std::chrono::steady_clock::now();
+    std::optional<SweepMotion> motion;
+    if (!odometry_track.empty()) {
+      motion = sweepMotion(odometry_track, start, deskew_config.sweep_period, o.stamp_tolerance);
+    }
+    deskew(view, motion, deskew_config, deskewed);  // its arrays reused scan after scan
+    if (deskewed.outcome == DeskewOutcome::kApplied) {
+      deskew_ms.push_back(secondsSince(t_deskew) * 1e3);
+      deskew_shift.push_back(deskewed.max_shift);
+    }
+    ++deskew_outcomes[toString(deskewed.outcome)];
+    evaluation.process(deskewed.view, stamp + deskewed.reference_offset);
     progress.update(static_cast<double>(evaluation.scans()) / static_cast<double>(n_eval),
                     std::to_string(evaluation.scans()) + "/" + std::to_string(n_eval) + " scans");
   });
@@ -497,8 +526,7 @@ void runEvaluate(const EvaluateOptions& o) {
   // The odometry the scans come with, for the reference backend.
   std::vector<Eigen::Isometry3d> odometry;
   if (!o.odometry.empty()) {
-    const PoseAssociation odo = associatePoses(
-        pose_times, readGroundTruth(o.odometry, PoseFormat::kTum), o.stamp_tolerance);
+    const PoseAssociation odo = associatePoses(pose_times, odometry_track, o.stamp_tolerance);
     if (odo.missing > 0)
       throw std::runtime_error("--odometry '" + o.odometry + "' has no pose within " +
                                std::to_string(o.stamp_tolerance) + " s of " +
@@ -551,6 +579,17 @@ void runEvaluate(const EvaluateOptions& o) {
                        {"nearest", association.nearest},
                        {"without_pose", association.missing},
                        {"max_offset_s", association.max_offset}};
+  {
+    nlohmann::json d = {{"enabled", deskew_config.enabled},
+                        {"reference", "start of the sweep"},
+                        {"outcomes", deskew_outcomes}};
+    if (!deskew_ms.empty()) {
+      d["ms_per_scan_p50"] = quantile(deskew_ms, 0.5);
+      d["max_shift_m_p50"] = quantile(deskew_shift, 0.5);
+      d["max_shift_m_max"] = *std::max_element(deskew_shift.begin(), deskew_shift.end());
+    }
+    j["deskew"] = d;
+  }
   j["gt_distance_m"] = o.gt_distance;
   if (!o.odometry.empty()) {
     j["backend"] = {{"odometry", std::filesystem::absolute(o.odometry).string()},
@@ -867,6 +906,9 @@ void addEvaluateCommand(CLI::App& app) {
                   "TUM file of the odometry the scans come with: runs the reference pose-graph "
                   "backend on each verified configuration's closures and reports the trajectory "
                   "error before and after (ilc simulate writes odometry_tum.txt)");
+  cmd->add_flag("--no-deskew", o->no_deskew,
+                "With --odometry: leave the scans as measured instead of moving every point to "
+                "the start of its sweep (deskew: in the configuration)");
   cmd->add_option("--odometry-noise", o->odometry_noise.translation_std,
                   "Backend: odometry translation std, metres per sqrt(metre) travelled")
       ->default_val(o->odometry_noise.translation_std)
@@ -883,10 +925,11 @@ void addEvaluateCommand(CLI::App& app) {
                                   CLI::ignore_case))
       ->default_str("cauchy");
   cmd->add_option("--stamp-offset", o->stamp_offset,
-                  "Seconds added to a scan's stamp to get the time of its pose (ground truth and "
-                  "odometry): e.g. half the sweep (0.05 at 10 Hz) for scans stamped at the start "
-                  "of their sweep, as ilc simulate's are; the points of a moving sensor that are "
-                  "not deskewed agree best with the pose in the middle of the sweep")
+                  "Seconds added to a keyframe's stamp to get the time of its ground-truth pose. "
+                  "A keyframe's stamp is the start of its sweep (deskew.h; the cloud's stamp for "
+                  "ilc simulate and ouster_ros), the time its points are deskewed to with "
+                  "--odometry: 0 then. Without deskewing, the points of a moving sensor agree "
+                  "best with the pose in the middle of the sweep (0.05 at 10 Hz)")
       ->default_val(0.0)
       ->check(CLI::Range(-1.0, 1.0));
   cmd->add_option("--stamp-tolerance", o->stamp_tolerance,

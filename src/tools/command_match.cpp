@@ -3,6 +3,9 @@
 /// B's sensor frame in A's.
 #include <iostream>
 #include <memory>
+#include <optional>
+#include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -19,8 +22,28 @@ struct MatchOptions {
   InputSpec a;
   InputSpec b;
   std::string config;
+  std::vector<double> velocity_a, velocity_b;  ///< vx,vy,wz or vx,vy,vz,wx,wy,wz (m/s, rad/s)
   bool json = false;
 };
+
+/// The motion of a scan's sweep from --velocity-a/-b (empty: none).
+std::optional<SweepMotion> motionOf(const std::vector<double>& v, const std::string& name) {
+  SweepMotion m;
+  if (v.empty()) return std::nullopt;
+  if (v.size() == 3) {
+    m.linear = Eigen::Vector3d(v[0], v[1], 0.0);
+    m.angular = Eigen::Vector3d(0.0, 0.0, v[2]);
+  } else if (v.size() == 6) {
+    m.linear = Eigen::Vector3d(v[0], v[1], v[2]);
+    m.angular = Eigen::Vector3d(v[3], v[4], v[5]);
+  } else {
+    throw std::invalid_argument(name + " takes vx,vy,wz or vx,vy,vz,wx,wy,wz (m/s, rad/s), not " +
+                                std::to_string(v.size()) + " values");
+  }
+  if (!m.linear.allFinite() || !m.angular.allFinite())
+    throw std::invalid_argument(name + " must be finite");
+  return m;
+}
 
 void runMatch(MatchOptions o) {
   DetectorSettings settings = loadDetectorSettings(o.config);
@@ -42,8 +65,13 @@ void runMatch(MatchOptions o) {
   config.read_only = false;
   config.exclusion_window = 0;
   LoopDetector detector(config);
-  detector.process(a.points.view(), a.stamp);
-  const DetectionResult r = detector.compare(b.points.view(), b.stamp, 0);
+  // Each scan at the start of its sweep, deskewed there when its velocity is given.
+  const DeskewedScan da =
+      deskew(a.points.view(), motionOf(o.velocity_a, "--velocity-a"), config.deskew);
+  const DeskewedScan db =
+      deskew(b.points.view(), motionOf(o.velocity_b, "--velocity-b"), config.deskew);
+  detector.process(da.view, a.stamp + da.reference_offset);
+  const DetectionResult r = detector.compare(db.view, b.stamp + db.reference_offset, 0);
   const LoopCandidate& c = r.candidates.at(0);
   const bool accepted = !r.loop_closures.empty();
   Eigen::Matrix4d t = Eigen::Matrix4d::Identity();
@@ -81,6 +109,20 @@ void runMatch(MatchOptions o) {
       j["height_spread_m"] = lc.geometry.height_spread;
       j["azimuth_span_deg"] = lc.geometry.azimuth_span_deg;
       j["line_spread_m"] = lc.geometry.line_spread;
+      // Each inlier pair of panorama keypoints: B's (pixel x, y; point x, y, z in B's frame),
+      // then A's, for seeing which structure carried the pose (none for a bird's-eye planar
+      // closure, whose inliers are bird's-eye features).
+      nlohmann::json pairs = nlohmann::json::array();
+      const StoredKeyframe& ka = detector.keyframe(0);
+      for (const auto& [q, m] : lc.bev_planar ? decltype(lc.inlier_pairs){} : lc.inlier_pairs) {
+        const Keypoint& kb = r.features.keypoints.at(static_cast<std::size_t>(q));
+        const auto mi = static_cast<std::size_t>(m);
+        if (mi >= ka.pixels.size() || mi >= ka.points.size()) continue;
+        pairs.push_back({kb.pixel.x, kb.pixel.y, kb.point.x, kb.point.y, kb.point.z,
+                         ka.pixels[mi].x, ka.pixels[mi].y, ka.points[mi].x, ka.points[mi].y,
+                         ka.points[mi].z});
+      }
+      j["inlier_pairs"] = pairs;
     }
     std::vector<double> rows;
     for (int i = 0; i < 4; ++i) {
@@ -90,6 +132,8 @@ void runMatch(MatchOptions o) {
     std::vector<double> cov(covariance.data(), covariance.data() + 36);  // symmetric
     j["covariance"] = cov;
     j["time_ms"] = r.timings.total_ms;
+    j["deskew_a"] = toString(da.outcome);
+    j["deskew_b"] = toString(db.outcome);
     std::cout << j.dump() << "\n";
     return;
   }
@@ -102,6 +146,10 @@ void runMatch(MatchOptions o) {
     const double yaw = std::atan2(t(1, 0), t(0, 0)) * 180.0 / M_PI;
     std::cout << "B in A: x " << xyz.x() << " m, y " << xyz.y() << " m, z " << xyz.z() << " m, yaw "
               << yaw << " deg, rmse " << rmse << " m\n";
+  }
+  if (!o.velocity_a.empty() || !o.velocity_b.empty()) {
+    std::cout << "deskew: A " << toString(da.outcome) << ", B " << toString(db.outcome)
+              << " (poses at the start of each sweep)\n";
   }
   std::cout << "time " << r.timings.total_ms << " ms (extraction " << r.timings.extraction_ms
             << ", verification " << r.timings.verification_ms << ")\n";
@@ -122,6 +170,11 @@ void addMatchCommand(CLI::App& app) {
                   "Sensor preset or YAML file (default: the configuration's, else guessed)");
   cmd->add_option("--config", o->config,
                   "Detector configuration (default: the package's config/loop_closure.yaml)");
+  cmd->add_option("--velocity-a", o->velocity_a,
+                  "Scan A's velocity over its sweep, in its sensor frame: vx,vy,wz or "
+                  "vx,vy,vz,wx,wy,wz (m/s, rad/s); A is deskewed to the start of its sweep")
+      ->delimiter(',');
+  cmd->add_option("--velocity-b", o->velocity_b, "Same for scan B")->delimiter(',');
   cmd->add_flag("--json", o->json, "Print one JSON object");
   cmd->callback([o]() {
     MatchOptions options = *o;

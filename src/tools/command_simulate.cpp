@@ -227,7 +227,8 @@ void addSimulateCommand(CLI::App& app) {
                 "Walk the route on the sidewalk with roll/pitch wobble");
   cmd->add_flag("--kitti", o->kitti, "Also write a KITTI-style sequence folder (out/kitti)");
   cmd->add_flag("--no-bag", o->no_bag, "Do not write the bag");
-  cmd->add_flag("--no-distortion", o->no_distortion, "Cast a whole scan from one pose");
+  cmd->add_flag("--no-distortion", o->no_distortion,
+                "Cast a whole scan from one pose (its points all have time 0)");
   cmd->add_flag("--no-noise", o->no_noise, "Exact ranges and intensities");
   cmd->add_option("--odometry-noise", o->odometry_noise,
                   "Noisy odometry: translation std, m per sqrt(m) travelled (yaw: 5x in degrees)")

@@ -14,6 +14,9 @@
 #include "command.h"
 #include "ilc_program.h"
 #include "intensity_loop_closure/detector/loop_detector.h"
+#include "intensity_loop_closure/eval/ground_truth.h"
+#include "intensity_loop_closure/image/deskew.h"
+#include "intensity_loop_closure/io/config_yaml.h"
 #include "test_data.h"
 
 namespace {
@@ -75,12 +78,60 @@ TEST(IlcCoreCli, MatchOnTheRealKittiRevisitAndNonLoop) {
   run = ilc("match " + dir + "000088.bin " + dir + "000850.bin --json");
   ASSERT_EQ(run.status, 0) << run.out;
   j = lastJson(run);
-  const int min_inliers = ilc::VerifierConfig{}.min_inliers;
+  const int min_inliers = ilc::loadDetectorSettings("").detector.verifier.min_inliers;
   std::printf("non-loop: %d inliers of %d pairs (%s)\n", j["inliers"].get<int>(),
               j["matches"].get<int>(), j["reason"].get<std::string>().c_str());
   ASSERT_GT(j["matches"].get<int>(), min_inliers);
   EXPECT_FALSE(j["accepted"].get<bool>());
   EXPECT_FALSE(j["reason"].get<std::string>().empty());
+}
+
+/// The LiDAR pose of KITTI 00 at the start of frame @p k's sweep: half-way between frames k - 1
+/// and k (KITTI's poses are at its stamps, when the sensor faces forward, half a sweep in).
+Eigen::Isometry3d kittiSweepStartPose(std::size_t k) {
+  const Eigen::Isometry3d a = ilc::test::kittiLidarPose(k - 1), b = ilc::test::kittiLidarPose(k);
+  Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
+  p.translation() = 0.5 * (a.translation() + b.translation());
+  p.linear() =
+      Eigen::Quaterniond(a.linear()).slerp(0.5, Eigen::Quaterniond(b.linear())).toRotationMatrix();
+  return p;
+}
+
+/// `ilc match --velocity-a/-b` on the same revisit: each KITTI scan deskewed to the start of its
+/// sweep with its velocity from the ground truth (times from the azimuth). The pose between the
+/// two sweep starts is printed against the ground truth there, not bounded: this pair's
+/// descriptor pairs swing between about 20 and 100 with changes of the velocity of a few mm/s,
+/// and its error with them between 0.26 and 0.30 m (the deskewing issue's goal is 0.3 m / 1
+/// degree; its closing note has the figures).
+TEST(IlcCoreCli, MatchDeskewsEachScanWithItsVelocity) {
+  ILC_SHARED_DATA_OR_SKIP(data);
+  const std::string dir = data + "/kitti00_revisit/";
+  const std::vector<double> times = ilc::readKittiTimes(data + "/kitti00/sequences/00/times.txt");
+  const auto velocity = [&](std::size_t frame) {
+    const ilc::SweepMotion m =
+        ilc::SweepMotion::between(ilc::test::kittiLidarPose(frame), times.at(frame),
+                                  ilc::test::kittiLidarPose(frame + 1), times.at(frame + 1));
+    char text[96];
+    std::snprintf(text, sizeof(text), "%.5f,%.5f,%.6f", m.linear.x(), m.linear.y(), m.angular.z());
+    return std::string(text);
+  };
+  Result run = ilc("match " + dir + "000052.bin " + dir + "004501.bin --velocity-a " +
+                   velocity(52) + " --velocity-b " + velocity(4501) + " --json");
+  ASSERT_EQ(run.status, 0) << run.out;
+  const nlohmann::json j = lastJson(run);
+  EXPECT_EQ(j["deskew_a"], "applied");
+  EXPECT_EQ(j["deskew_b"], "applied");
+  const Eigen::Isometry3d truth = kittiSweepStartPose(52).inverse() * kittiSweepStartPose(4501);
+  const Eigen::Isometry3d error = truth.inverse() * transformOf(j);
+  std::printf("deskewed revisit: %s, %d inliers of %d pairs, error %.3f m / %.3f deg\n",
+              j["accepted"].get<bool>() ? "accepted" : "rejected", j["inliers"].get<int>(),
+              j["matches"].get<int>(), error.translation().norm(),
+              Eigen::AngleAxisd(error.linear()).angle() * 180.0 / M_PI);
+  // A velocity needs three or six values.
+  run = ilc("match " + dir + "000052.bin " + dir + "004501.bin --velocity-a 1,2 --json");
+  EXPECT_EQ(run.status, 1);
+  EXPECT_NE(run.out.find("--velocity-a takes vx,vy,wz or vx,vy,vz,wx,wy,wz"), std::string::npos)
+      << run.out;
 }
 
 TEST(IlcCoreCli, BagsAreAClearErrorWithoutRos) {

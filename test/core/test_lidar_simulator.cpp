@@ -2,6 +2,7 @@
 // destaggering, motion distortion, and a scan of the town.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 
@@ -107,7 +108,9 @@ TEST(LidarSimulator, OusterColumnsAreDestaggeredAndTimed) {
   const SimWorld w = plainWorld();
   const RayCaster caster(w);
   const LidarConfig l = lidarPreset("os1-64");
-  const LidarSimulator sim(caster, l, exact());
+  SimulatorConfig timed = exact();
+  timed.motion_distortion = true;  // each column at its own time (a still sensor here)
+  const LidarSimulator sim(caster, l, timed);
   const SimScan s = sim.scan(still(0, 0, 1.8), 100.0, 0);
   const double dt = l.columnPeriod();
   // Pixel (r, c) was measured at measurement column (c - shift[r]) mod 1024, like ouster_ros's
@@ -120,6 +123,9 @@ TEST(LidarSimulator, OusterColumnsAreDestaggeredAndTimed) {
   EXPECT_NEAR(std::atan2(s.y[left], s.x[left]), M_PI / 2.0, 1e-4);
   EXPECT_NEAR(std::atan2(s.y[right], s.x[right]), -M_PI / 2.0, 1e-4);
   EXPECT_EQ(azimuthToColumn(std::atan2(s.y[left], s.x[left]), 1024), 256);
+  // Cast from one pose, a scan is taken at one instant.
+  const SimScan one = LidarSimulator(caster, l, exact()).scan(still(0, 0, 1.8), 100.0, 0);
+  EXPECT_EQ(*std::max_element(one.time.begin(), one.time.end()), 0.0f);
 }
 
 TEST(LidarSimulator, MovingSensorDistortsTheScanLikeARealOne) {

@@ -129,8 +129,8 @@ TEST_F(DetectCli, AFullDiskDoesNotSwitchLoopClosureOff) {
   const std::string db = tempDir("db"), out = tempDir("full");
   const CommandResult r = ilc::test::runCommand(
       "sh -c \"trap '' XFSZ; exec prlimit --fsize=3000000 -- \\\"\\$@\\\"\" sh " +
-      std::string(ILC_BINARY) + " detect " + sim_ + "/sequence.bag --database " + db +
-      " -q --out " + out);
+      std::string(ILC_BINARY) + " detect " + sim_ + "/sequence.bag --odometry " + sim_ +
+      "/odometry_tum.txt --database " + db + " -q --out " + out);
   ASSERT_EQ(r.status, 0) << r.out;
   const nlohmann::json j = readJson(out + "/summary.json");
   const nlohmann::json& d = j["database"];
@@ -140,7 +140,8 @@ TEST_F(DetectCli, AFullDiskDoesNotSwitchLoopClosureOff) {
   EXPECT_LT(written, 470U);
   EXPECT_EQ(d["unpersisted_keyframes"].get<std::size_t>(), 589U - written);
   EXPECT_EQ(d["dropped_keyframes"], 0);
-  // Every scan queried, with the closures of the run without a database.
+  // Every scan queried (deskewed with the same odometry), with the closures of the run without a
+  // database.
   EXPECT_EQ(j["scans"], 589);
   const std::vector<std::string> full = closureRows(out + "/closures.csv");
   const std::vector<std::string> memory = closureRows(memory_ + "/closures.csv");

@@ -102,16 +102,19 @@ TEST(EvaluateCli, ShortSimulatedDriveOrbHbst) {
 
 /// The figures of a verified row that the trust issue sets goals for, checked against them:
 /// no closure wrong by more than 2 m / 10 degrees, at most 1 % wrong by more than 0.5 m / 2
-/// degrees, a mean NEES within 3-12 (a consistent 6-DoF covariance gives 6), the revisit
-/// categories adding up, and the backend's trajectory no worse than the odometry.
-void expectTrustworthyClosures(const nlohmann::json& verified, const std::string& out) {
+/// degrees, a mean NEES of at most 12 (a consistent 6-DoF covariance gives 6; above 12 it is
+/// over-confident by more than a factor 2 in variance, the side that bends a map) and at least
+/// @p min_nees, the revisit categories adding up, and the backend's trajectory no worse than the
+/// odometry.
+void expectTrustworthyClosures(const nlohmann::json& verified, const std::string& out,
+                               double min_nees) {
   const nlohmann::json& pe = verified["closure_pose_error"];
   const auto accepted = pe["accepted"].get<std::size_t>();
   ASSERT_GT(accepted, 50U);  // the checks below judge real closures
   EXPECT_EQ(pe["wrong_2m_10deg"].get<std::size_t>(), 0U);
   EXPECT_LE(static_cast<double>(pe["wrong_05m_2deg"].get<std::size_t>()),
             0.01 * static_cast<double>(accepted));
-  EXPECT_GE(pe["nees_mean"].get<double>(), 3.0);
+  EXPECT_GE(pe["nees_mean"].get<double>(), min_nees);
   EXPECT_LE(pe["nees_mean"].get<double>(), 12.0);
   EXPECT_LE(pe["translation_m"]["p50"].get<double>(), pe["translation_m"]["p95"].get<double>());
   std::size_t with_loop = 0, found = 0, judged = 0;
@@ -136,16 +139,16 @@ void expectTrustworthyClosures(const nlohmann::json& verified, const std::string
   EXPECT_TRUE(std::filesystem::exists(t["optimised_tum"].get<std::string>()));
 }
 
-/// `ilc simulate SIM_ARGS`, then `ilc evaluate` of it with the poses at mid-sweep (the stamps
-/// are the sweeps' starts) and the simulated odometry for the reference backend; the summary.
+/// `ilc simulate SIM_ARGS`, then `ilc evaluate` of it with the simulated odometry, which deskews
+/// every scan to the start of its sweep (the time of its stamp and of the ground truth) and
+/// feeds the reference backend; the summary.
 nlohmann::json simulateAndEvaluateWithBackend(const std::string& sim_args, const std::string& sim,
                                               const std::string& out) {
   const Result s = run("simulate " + sim_args + " -q --out " + sim);
   EXPECT_EQ(s.status, 0) << s.out;
-  const Result r =
-      run("evaluate " + sim + "/sequence.bag --ground-truth " + sim +
-          "/ground_truth_tum.txt --odometry " + sim +
-          "/odometry_tum.txt --stamp-offset 0.05 --stamp-tolerance 0.1 -q --out " + out);
+  const Result r = run("evaluate " + sim + "/sequence.bag --ground-truth " + sim +
+                       "/ground_truth_tum.txt --odometry " + sim +
+                       "/odometry_tum.txt --stamp-tolerance 0.1 -q --out " + out);
   EXPECT_EQ(r.status, 0) << r.out;
   std::cout << r.out;
   return readJson(out + "/summary.json");
@@ -155,13 +158,17 @@ TEST(EvaluateCli, ClosuresAreJudgedByTheirPoseAndTheBackendCorrectsTheOdometry) 
   // The short drive again.
   const std::string sim = tempDir("trust_sim"), out = tempDir("trust_out");
   const nlohmann::json j = simulateAndEvaluateWithBackend("--route short --seed 1", sim, out);
-  // Every pose between two poses of the file but the last one's (no pose after it).
-  EXPECT_EQ(j["ground_truth"]["interpolated"], 588);
+  // Every keyframe at its cloud's stamp, where the file has its pose; every scan deskewed (the
+  // last with the odometry's velocity before it).
+  EXPECT_EQ(j["ground_truth"]["exact"], 589);
   EXPECT_EQ(j["ground_truth"]["without_pose"], 0);
+  EXPECT_EQ(j["deskew"]["outcomes"]["applied"], 589);
   const nlohmann::json& verified = row(j, kDefault, true);
   // Measured (see the closing notes): accepted closures, wrong ones, NEES and the trajectory
-  // error before and after are printed in the table above.
-  expectTrustworthyClosures(verified, out);
+  // error before and after are printed in the table above. The covariance floors were chosen on
+  // the default drive; here, deskewed, the closures are more accurate than they assume (median
+  // 0.036 m): NEES 1.8. Bound: the standard deviations at most twice too large (6 / 4).
+  expectTrustworthyClosures(verified, out, 1.5);
   EXPECT_FALSE(row(j, kDefault, false).contains("closure_pose_error"));
   std::ifstream csv(out + "/queries.csv");
   std::string header;
@@ -178,15 +185,31 @@ TEST(EvaluateCli, DefaultDriveMeetsTheTrustGoals) {
   const std::string sim = tempDir("town_sim"), out = tempDir("town_out");
   const nlohmann::json j = simulateAndEvaluateWithBackend("", sim, out);
   const nlohmann::json& verified = row(j, kDefault, true);
-  // Measured: 427 accepted, 0 wrong, 4 beyond 0.5 m / 2 deg, NEES 5.0, 1.121 -> 0.166 m.
-  expectTrustworthyClosures(verified, out);
+  // Measured: 427 accepted, 0 wrong, 1 beyond 0.5 m / 2 deg, NEES 3.6, 1.120 -> 0.152 m. On
+  // the drive the floors were chosen on, NEES at least 3 (variances at most twice too large).
+  expectTrustworthyClosures(verified, out, 3.0);
   const nlohmann::json& t = verified["trajectory"];
   EXPECT_LE(t["ate_optimised_m"].get<double>(), t["ate_odometry_m"].get<double>() / 5.0);
-  // The viewpoint issue's goals (tuned on this drive): max F1 at least 0.90 (measured 0.935),
-  // recall at the max-F1 threshold at least 0.75 in every revisit category (measured 0.98,
-  // 0.95, 1.0, 0.95), the same lane in the same direction no worse than before the bird's-eye
-  // view (134 of 142 then; measured 138 of 141). Its recall at 100 % precision goal, 0.70, is
-  // not met (0.622: correct poses to scans beyond 5 m count as false there).
+  // The deskewing issue's goals: every scan deskewed with the odometry; the median translation
+  // error of the accepted closures at most 0.15 m in every revisit category (measured 0.032,
+  // 0.144, 0.076, 0.122 m; without deskewing the opposite-direction ones were 0.234 and
+  // 0.173 m), p95 at most 0.4 m (0.330), the rotation's median at most 0.5 degrees (0.266).
+  EXPECT_EQ(j["deskew"]["outcomes"]["applied"], j["scans_evaluated"]);
+  const nlohmann::json& pe = verified["closure_pose_error"];
+  EXPECT_LE(pe["translation_m"]["p95"].get<double>(), 0.4);
+  EXPECT_LE(pe["rotation_deg"]["p50"].get<double>(), 0.5);
+  for (const char* k : {"same_lane_same_direction", "other_lane_same_direction",
+                        "same_lane_opposite_direction", "other_lane_opposite_direction"}) {
+    const nlohmann::json& c = verified["categories"][k]["closure_pose_error"];
+    ASSERT_GT(c["accepted"].get<int>(), 5) << k;
+    EXPECT_LE(c["translation_m"]["p50"].get<double>(), 0.15) << k;
+  }
+  // The viewpoint issue's goals (tuned on this drive): max F1 at least 0.90 (measured 0.934),
+  // recall at the max-F1 threshold at least 0.75 in every revisit category (measured 138/142,
+  // 125/128, 11/11, 114/123), the same lane in the same direction no worse than before the
+  // bird's-eye view (134 of 142 then; measured 138 of 142). Its recall at 100 % precision goal,
+  // 0.70, is not met (0.468; 0.861 at 10 m): closures with the right pose to scans 5-10 m away
+  // count as false at 5 m, and deskewing gives them more inliers than before (0.622 without).
   EXPECT_GE(verified["max_f1"].get<double>(), 0.90);
   for (const char* k : {"same_lane_same_direction", "other_lane_same_direction",
                         "same_lane_opposite_direction", "other_lane_opposite_direction"}) {

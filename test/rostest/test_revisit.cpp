@@ -5,6 +5,8 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <map>
+#include <string>
 
 #include <nav_msgs/Path.h>
 #include <ros/ros.h>
@@ -145,6 +147,15 @@ TEST(Revisit, LoopClosuresWithTheExpectedIdsAndTransforms) {
   EXPECT_EQ(status.response.skipped, 0U);
   EXPECT_EQ(status.response.loop_closures, closures);
   EXPECT_EQ(status.response.keyframes, n1 + n2);
+  // Deskewing: tf gives every scan its pose; the motion over the sweep comes from the previous
+  // scan's pose (or tf at the sweep's end), so only a bag's first scan can lack one.
+  std::map<std::string, uint64_t> deskew;
+  ASSERT_EQ(status.response.deskew_outcomes.size(), status.response.deskew_counts.size());
+  for (std::size_t i = 0; i < status.response.deskew_outcomes.size(); ++i) {
+    deskew[status.response.deskew_outcomes[i]] = status.response.deskew_counts[i];
+  }
+  EXPECT_EQ(deskew["applied"] + deskew["no_motion"], n1 + n2);
+  EXPECT_LE(deskew["no_motion"], 2U);
 }
 
 }  // namespace

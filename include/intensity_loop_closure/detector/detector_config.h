@@ -9,6 +9,7 @@
 #include "intensity_loop_closure/detector/geometric_verifier.h"
 #include "intensity_loop_closure/features/feature_extractor.h"
 #include "intensity_loop_closure/image/bev_image.h"
+#include "intensity_loop_closure/image/deskew.h"
 #include "intensity_loop_closure/image/projection_config.h"
 #include "intensity_loop_closure/index/hbst/hbst_index.h"
 #include "intensity_loop_closure/refine/icp_refiner.h"
@@ -87,6 +88,10 @@ struct LoopDetectorConfig {
   /// Optional bird's-eye channel: a second image, index and verification path per scan, for
   /// revisits from the other lane or the opposite direction (bev_image.h).
   BevConfig bev;
+  /// Motion within a sweep (deskew.h). Applied before process() by whoever has the scan's motion
+  /// (the nodelet from tf, `ilc evaluate` / `ilc detect` from --odometry, `ilc match` from
+  /// --velocity-a/-b); the detector itself takes the scan as given.
+  DeskewConfig deskew;
   /// Database directory ("" = in memory only, nothing persists).
   std::string database_dir;
   /// Query the database without inserting (localisation against a saved map).

@@ -16,10 +16,12 @@ namespace ilc {
 
 /// @brief RANSAC and acceptance parameters.
 struct VerifierConfig {
-  int max_iterations = 500;        ///< RANSAC iterations at most
-  double confidence = 0.999;       ///< stop early once an outlier-free sample is this likely
-  double inlier_distance = 0.5;    ///< metres between a moved query point and its match
-  int min_inliers = 15;            ///< accept only with at least this many inliers
+  int max_iterations = 500;      ///< RANSAC iterations at most
+  double confidence = 0.999;     ///< stop early once an outlier-free sample is this likely
+  double inlier_distance = 0.5;  ///< metres between a moved query point and its match
+  /// Accept only with at least this many inliers: unrelated real scans reach 14-16 (KITTI,
+  /// Ouster), and a near-identity pose between two streets of one width 18 in a simulated town.
+  int min_inliers = 20;
   double min_inlier_ratio = 0.25;  ///< ... and at least this fraction of the correspondences
   /// ... and only when the fit determines the rotation: the rotation's standard deviation about
   /// its least determined axis at most this, degrees (0 = no limit). Inliers bunched on one

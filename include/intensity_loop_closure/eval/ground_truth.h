@@ -11,6 +11,8 @@
 
 #include <Eigen/Geometry>
 
+#include "intensity_loop_closure/image/deskew.h"
+
 namespace ilc {
 
 /// @brief The ground-truth file formats.
@@ -80,5 +82,14 @@ PoseAssociation associatePoses(const std::vector<double>& stamps,
 /// @p counts; does not append to counts.poses.
 std::optional<Eigen::Isometry3d> associatePose(const std::vector<StampedPose>& sorted, double stamp,
                                                double tolerance, PoseAssociation& counts);
+
+/// @brief The sensor's motion over the sweep that starts at @p t and lasts @p period seconds, from
+/// a pose track (@p sorted by stamp, not checked): the constant velocity between the poses at t
+/// and t + period; where the track does not reach t + period yet, between t - period and t. A
+/// pose is taken only at a stamp of the track or between two that bracket it within
+/// @p tolerance (never the nearest alone: that would read as standing still). nullopt when the
+/// track has neither pair.
+std::optional<SweepMotion> sweepMotion(const std::vector<StampedPose>& sorted, double t,
+                                       double period, double tolerance);
 
 }  // namespace ilc

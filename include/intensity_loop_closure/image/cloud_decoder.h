@@ -79,6 +79,12 @@ struct DecodeOptions {
   std::string ring_field = "ring";            ///< read when present (and use_ring)
   bool use_ring = true;                       ///< read the ring field when the cloud has it
   bool require_intensity = true;  ///< false: a cloud without the field decodes with intensity 0
+  /// Per-point time: "auto" reads the first of "t" (ouster_ros, nanoseconds), "time"
+  /// (velodyne_pointcloud, seconds) and "timestamp" (e.g. Hesai, absolute seconds) that the
+  /// cloud has; a field name reads that one; "none" reads none. Integer fields are nanoseconds,
+  /// floating-point ones seconds; seconds above 1e6 are absolute and taken relative to @ref stamp.
+  std::string time_field = "auto";
+  double stamp = 0.0;  ///< seconds: the cloud's header stamp, for absolute per-point times
 };
 
 /// @brief Counts from one decode.
@@ -86,6 +92,7 @@ struct DecodeStats {
   std::size_t points = 0;          ///< points in the cloud
   std::size_t invalid_points = 0;  ///< NaN or infinite x/y/z/intensity (kept, marked invalid)
   bool has_ring = false;
+  std::string time_field;  ///< the per-point time field read ("" = none)
 };
 
 /// @brief Decodes @p cloud. Organised clouds (height > 1) keep their layout; invalid points are

@@ -21,8 +21,9 @@ struct PointView {
   const uint16_t* ring = nullptr;    ///< beam index per point (driver numbering), optional
   const uint16_t* column = nullptr;  ///< column index per point, optional
   const uint8_t* valid = nullptr;    ///< 0 = no return; null means "valid where finite"
-  uint32_t height = 1;               ///< organised layout: rows (beams); 1 when unorganised
-  uint32_t width = 0;  ///< organised layout: columns; point i is (i / width, i % width)
+  const float* time = nullptr;  ///< seconds from the cloud's stamp at which the point was measured
+  uint32_t height = 1;          ///< organised layout: rows (beams); 1 when unorganised
+  uint32_t width = 0;           ///< organised layout: columns; point i is (i / width, i % width)
 
   /// @brief True when the points form a height x width grid (one row per beam).
   bool organised() const {

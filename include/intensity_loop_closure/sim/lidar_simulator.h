@@ -30,9 +30,11 @@ struct SimScan {
   std::vector<float> intensity;        ///< quantised signal, sensor units (0 = no return)
   std::vector<uint16_t> reflectivity;  ///< Ouster calibrated reflectivity byte
   std::vector<uint16_t> ambient;       ///< Ouster near-infrared background, photons
-  std::vector<float> time;             ///< seconds after stamp at which the pixel was measured
-  std::vector<uint8_t> valid;          ///< 1 = return
-  std::vector<uint8_t> surface;        ///< SurfaceKind of the hit (ground-truth label), 255 = none
+  /// Seconds after stamp at which the pixel was measured (all 0 without motion distortion: the
+  /// scan is then cast from one pose, as if at one instant).
+  std::vector<float> time;
+  std::vector<uint8_t> valid;    ///< 1 = return
+  std::vector<uint8_t> surface;  ///< SurfaceKind of the hit (ground-truth label), 255 = none
 
   /// @brief Allocates every channel for @p r x @p c pixels.
   void resize(int r, int c);
