@@ -289,18 +289,12 @@ PoseAssociation associatePoses(const std::vector<double>& stamps,
 namespace {
 
 /// The pose at @p t: at a stamp of the track, or interpolated between two that bracket it within
-/// @p tolerance.
+/// @p tolerance (associatePose's rule without its "nearest" case).
 std::optional<Eigen::Isometry3d> bracketedPose(const std::vector<StampedPose>& sorted, double t,
                                                double tolerance) {
-  const auto after =
-      std::lower_bound(sorted.begin(), sorted.end(), t,
-                       [](const StampedPose& p, double stamp) { return p.stamp < stamp; });
-  if (after != sorted.end() && after->stamp - t <= kExactSeconds) return after->pose;
-  if (after != sorted.begin() && t - (after - 1)->stamp <= kExactSeconds) return (after - 1)->pose;
-  if (after == sorted.end() || after == sorted.begin()) return std::nullopt;
   PoseAssociation counts;
-  if (t - (after - 1)->stamp > tolerance || after->stamp - t > tolerance) return std::nullopt;
-  return associatePose(sorted, t, tolerance, counts);
+  const std::optional<Eigen::Isometry3d> pose = associatePose(sorted, t, tolerance, counts);
+  return counts.nearest > 0 ? std::nullopt : pose;
 }
 
 }  // namespace
