@@ -274,12 +274,17 @@ std::optional<Eigen::Isometry3d> associatePose(const std::vector<StampedPose>& s
   return pose;
 }
 
+std::vector<StampedPose> sortedByStamp(std::vector<StampedPose> poses) {
+  const auto earlier = [](const StampedPose& a, const StampedPose& b) { return a.stamp < b.stamp; };
+  if (!std::is_sorted(poses.begin(), poses.end(), earlier))
+    std::stable_sort(poses.begin(), poses.end(), earlier);
+  return poses;
+}
+
 PoseAssociation associatePoses(const std::vector<double>& stamps,
                                std::vector<StampedPose> trajectory, double tolerance) {
   checkTolerance(tolerance);
-  const auto earlier = [](const StampedPose& a, const StampedPose& b) { return a.stamp < b.stamp; };
-  if (!std::is_sorted(trajectory.begin(), trajectory.end(), earlier))
-    std::stable_sort(trajectory.begin(), trajectory.end(), earlier);
+  trajectory = sortedByStamp(std::move(trajectory));
   PoseAssociation out;
   out.poses.reserve(stamps.size());
   for (const double t : stamps) out.poses.push_back(associatePose(trajectory, t, tolerance, out));

@@ -125,9 +125,7 @@ void runDetect(DetectOptions o) {
 
   std::vector<StampedPose> odometry;
   if (!o.odometry.empty()) {
-    odometry = readGroundTruth(o.odometry, PoseFormat::kTum);
-    std::sort(odometry.begin(), odometry.end(),
-              [](const StampedPose& a, const StampedPose& b) { return a.stamp < b.stamp; });
+    odometry = sortedByStamp(readGroundTruth(o.odometry, PoseFormat::kTum));
   }
 
   const std::string csv_path = o.out + "/closures.csv";

@@ -472,9 +472,7 @@ void runEvaluate(const EvaluateOptions& o) {
   // The odometry the scans come with: the motion within each sweep, and the reference backend.
   std::vector<StampedPose> odometry_track;
   if (!o.odometry.empty()) {
-    odometry_track = readGroundTruth(o.odometry, PoseFormat::kTum);
-    std::sort(odometry_track.begin(), odometry_track.end(),
-              [](const StampedPose& a, const StampedPose& b) { return a.stamp < b.stamp; });
+    odometry_track = sortedByStamp(readGroundTruth(o.odometry, PoseFormat::kTum));
   }
   DeskewConfig deskew_config = entries.front().detector.deskew;
   if (o.no_deskew) deskew_config.enabled = false;

@@ -57,6 +57,10 @@ std::vector<Eigen::Isometry3d> kittiCameraToLidarPoses(const std::vector<Eigen::
 std::vector<StampedPose> readGroundTruth(const std::string& path, PoseFormat format,
                                          const std::string& times_path = "");
 
+/// @brief @p poses sorted by stamp, equal stamps in their given order (the order associatePose()
+/// and sweepMotion() expect).
+std::vector<StampedPose> sortedByStamp(std::vector<StampedPose> poses);
+
 /// @brief Poses for a sequence of scan stamps.
 struct PoseAssociation {
   std::vector<std::optional<Eigen::Isometry3d>> poses;  ///< per stamp, nullopt: no pose
