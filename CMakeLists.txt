@@ -155,9 +155,14 @@ ilc_library(ilc_image
     src/image/intensity_mapping.cpp
     src/image/panorama.cpp
     src/image/panorama_builder.cpp
+    src/image/local_map.cpp
     src/image/bev_image.cpp
     src/image/deskew.cpp
   PUBLIC ilc_common opencv_core opencv_imgproc)
+# The local map's pixel loop vectorises only with a sqrt that need not set errno and selects that
+# may evaluate both sides (local_map.cpp).
+set_source_files_properties(src/image/local_map.cpp PROPERTIES
+  COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
 # Features (Sec. III-B): FAST + ORB / BRISK / SURF, the learned detector and descriptor.
 ilc_library(ilc_features
   SOURCES
@@ -290,6 +295,8 @@ set(ILC_CORE_TESTS
   panorama_builder
   # motion within a sweep (issue 23)
   deskew
+  # local maps of sparse sensors (issue 19)
+  local_map
   io_readers
   real_scans_kitti
   synthetic_scan
@@ -424,6 +431,7 @@ endif()
 add_executable(ilc
   src/tools/ilc_main.cpp
   src/tools/input_loader.cpp
+  src/tools/local_map_run.cpp
   src/tools/command_panorama.cpp
   src/tools/feature_options.cpp
   src/tools/command_features.cpp
@@ -498,6 +506,19 @@ target_link_libraries(ilc ilc_rosbag)
 add_library(ilc_nodelet SHARED src/ros/loop_closure_nodelet.cpp)
 target_link_libraries(ilc_nodelet PUBLIC ilc_ros)
 ilc_target_warnings(ilc_nodelet)
+# pcl_ros moves the published local map into the fixed frame (pcl_ros::transformPointCloud with
+# the tf2 buffer). Only its tf library is linked: find_package(pcl_ros) would link every PCL,
+# VTK and OpenNI library into the nodelet. Without it the local map is published in the sensor
+# frame.
+find_path(ILC_PCL_ROS_INCLUDE_DIR pcl_ros/transforms.h HINTS ${catkin_INCLUDE_DIRS})
+find_library(ILC_PCL_ROS_TF_LIBRARY pcl_ros_tf)
+if(ILC_PCL_ROS_INCLUDE_DIR AND ILC_PCL_ROS_TF_LIBRARY)
+  target_compile_definitions(ilc_nodelet PRIVATE ILC_HAVE_PCL_ROS)
+  target_include_directories(ilc_nodelet SYSTEM PRIVATE ${ILC_PCL_ROS_INCLUDE_DIR} ${PCL_INCLUDE_DIR})
+  target_link_libraries(ilc_nodelet PRIVATE ${ILC_PCL_ROS_TF_LIBRARY})
+else()
+  message(STATUS "pcl_ros not found: the nodelet publishes local_map in the sensor frame")
+endif()
 add_executable(loop_closure_node src/ros/loop_closure_node.cpp)
 target_link_libraries(loop_closure_node ilc_ros)
 ilc_target_warnings(loop_closure_node)
@@ -597,6 +618,15 @@ if(CATKIN_ENABLE_TESTING)
     add_dependencies(test_${name} ilc_nodelet loop_closure_node pose_graph_node)
     ilc_target_warnings(test_${name})
   endforeach()
+  # Local maps of a VLP-16 in the nodelet (issue 19).
+  add_rostest_gtest(test_local_map_nodelet test/rostest/local_map.test
+    test/rostest/test_local_map_nodelet.cpp)
+  target_link_libraries(test_local_map_nodelet ilc_rostest_support)
+  add_dependencies(test_local_map_nodelet ilc_nodelet)
+  if(ILC_PCL_ROS_INCLUDE_DIR AND ILC_PCL_ROS_TF_LIBRARY)
+    target_compile_definitions(test_local_map_nodelet PRIVATE ILC_HAVE_PCL_ROS)
+  endif()
+  ilc_target_warnings(test_local_map_nodelet)
   add_executable(make_revisit_bags test/rostest/make_revisit_bags.cpp)
   target_link_libraries(make_revisit_bags ilc_rostest_support)
   ilc_target_warnings(make_revisit_bags)

@@ -3,7 +3,8 @@
 # parameters). Unknown keys are errors. Relative paths are relative to this file's folder.
 
 # Sensor preset (config/sensors/<name>.yaml, dashes for underscores) or a preset file; sets the
-# projection and how cloud fields are read. `projection:` and `cloud:` maps override its keys.
+# projection, how cloud fields are read and whether keyframes come from a local map of the last
+# scans (on for vlp16). `projection:`, `cloud:` and `local_map:` maps override its keys.
 sensor: os1-64
 
 features:

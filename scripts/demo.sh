@@ -4,7 +4,8 @@
 # in the other lane) and a separate training drive in another town; runs the paper's evaluation
 # of its five configurations with and without verification (`ilc evaluate --sweep paper`, the
 # bag-of-words vocabularies trained on the training drive); prints the table and writes the
-# plots. Also builds the intensity panorama of every real scan in ../shared/data, and with the
+# plots; evaluates the same route seen by a simulated VLP-16 (keyframes from local maps) and an
+# OS1-32 with the default configuration. Also builds the intensity panorama of every real scan in ../shared/data, and with the
 # GUI packages (scripts/setup.sh --gui) takes an rviz screenshot of the drive (scripts/screenshot.sh).
 # Usage: scripts/demo.sh [OUTPUT_DIR]   (default: out/demo)
 #   ILC_DEMO_RESIMULATE=1 simulates again even when OUTPUT_DIR already holds the drives.
@@ -113,8 +114,37 @@ print("wrong: closures off by more than 2 m or 10 deg; ATE: trajectory error (m)
       "and after the reference backend")
 PY
 python3 "$ILC_ROOT/scripts/plot_evaluation.py" "$out/evaluation" "$out/plots" >/dev/null
+
+# 3b. Sparse sensors on the same route: a VLP-16, whose keyframes come from local maps of its
+# last scans (the vlp16 preset), and an OS1-32, whose single scans are enough; the default
+# configuration, its sensor guessed from the clouds.
 echo
-echo "demo: evaluation in $out/evaluation (summary.json, queries.csv, pr_curves.csv)"
+echo "demo: the same route with a VLP-16 and an OS1-32 (ilc evaluate, default configuration)"
+simulate "$out/drive_vlp16" --sensor vlp16 --route town --seed 1
+simulate "$out/drive_os1_32" --sensor os1-32 --route town --seed 1
+for d in vlp16 os1_32; do
+  rm -rf "$out/evaluation_$d"
+  "$ilc" evaluate "$out/drive_$d/sequence.bag" --ground-truth "$out/drive_$d/ground_truth_tum.txt" \
+    --odometry "$out/drive_$d/odometry_tum.txt" --stamp-tolerance 0.1 --out "$out/evaluation_$d" \
+    >"$out/evaluation_$d.log"
+done
+python3 - "$out/evaluation_vlp16/summary.json" "$out/evaluation_os1_32/summary.json" <<'PY'
+import json, sys
+print(f"{'sensor':8s} {'keyframes from':14s} {'keypoints':>9s} {'max F1':>7s} {'R@100P':>7s} "
+      f"{'ms/scan':>8s} {'closures':>8s} {'wrong':>6s} {'ATE opt':>8s}")
+for path in sys.argv[1:]:
+    j = json.load(open(path))
+    c = next(c for c in j["configurations"] if c["verification"])
+    m = j["local_map"]
+    source = f"{m['config']['scans']}-scan map" if m["enabled"] else "one scan"
+    pe, t = c["closure_pose_error"], c.get("trajectory", {})
+    print(f"{j['sensor']:8s} {source:14s} {c['keypoints_median']:9.0f} {c['max_f1']:7.3f} "
+          f"{c['recall_at_100_precision']:7.3f} {c['median_ms_per_scan']:8.1f} {pe['accepted']:8d} "
+          f"{pe['wrong_2m_10deg']:6d} {t.get('ate_optimised_m', float('nan')):8.3f}")
+PY
+echo
+echo "demo: evaluation in $out/evaluation (summary.json, queries.csv, pr_curves.csv); the sparse"
+echo "demo: sensors' in $out/evaluation_vlp16 and $out/evaluation_os1_32"
 echo "demo: plots in $out/plots (pr_curves.png, max_f1.png, timing.png, trajectory.png, optimised.png)"
 
 # 4. rviz on the drive: bag_playback.launch plays it into the nodelet and the reference backend

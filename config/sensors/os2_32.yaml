@@ -24,3 +24,20 @@ projection:
 cloud:
   intensity_field: intensity
   ring_field: ring
+# Keyframe images from a local map of the last scans (image/local_map.h), needing the poses the
+# scans come with (tf / odometry). Off for 32 beams: on the simulated OS1-32 town drive one scan
+# already gives max F1 0.922 at 9 ms per scan and 0.165 m after the backend; the local map 0.936
+# at 31 ms and 0.217 m (doc/pipeline.md#local-maps). Turn it on where one scan has too few
+# keypoints (`ilc features` on a scan: the real VLP-32C and OS1-32 scans give 46 and 65).
+local_map:
+  enabled: false
+  scans: 8              # at most this many scans (the newest included; 8 measured best, doc/pipeline.md)
+  distance: 12.0        # metres from the newest scan beyond which older ones are dropped (0 = no limit)
+  min_spacing: 0.3      # metres (and min_rotation_deg): a nearer scan replaces the previous one
+  min_rotation_deg: 5.0
+  rows: 64              # panorama rows over the projection's field of view
+  range_ratio: 0.05     # points within this fraction of a pixel's nearest range are averaged
+  fill_gap_rows: 3      # empty runs of at most this many pixels in a column are interpolated
+  max_gap: 1.0          # seconds between scans above which the map restarts
+  max_jump: 5.0         # metres between scans' poses above which the map restarts
+  max_points: 2000000   # bound on the points kept

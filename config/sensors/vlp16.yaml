@@ -28,3 +28,18 @@ cloud:
 # manual; laser ids fire -15, 1, -13, 3, ...).
 beams:
   elevation_deg: [15, 13, 11, 9, 7, 5, 3, 1, -1, -3, -5, -7, -9, -11, -13, -15]
+# Keyframe images from a local map of the last scans (image/local_map.h): one 16-beam scan has
+# too few keypoints (0 on a real VLP-16 scan). Needs the poses the scans come with
+# (tf / odometry); without them each keyframe is rendered from its own scan alone.
+local_map:
+  enabled: true
+  scans: 8              # at most this many scans (the newest included; 8 measured best, doc/pipeline.md)
+  distance: 12.0        # metres from the newest scan beyond which older ones are dropped (0 = no limit)
+  min_spacing: 0.3      # metres (and min_rotation_deg): a nearer scan replaces the previous one
+  min_rotation_deg: 5.0
+  rows: 64              # panorama rows over the projection's field of view
+  range_ratio: 0.05     # points within this fraction of a pixel's nearest range are averaged
+  fill_gap_rows: 3      # empty runs of at most this many pixels in a column are interpolated
+  max_gap: 1.0          # seconds between scans above which the map restarts
+  max_jump: 5.0         # metres between scans' poses above which the map restarts
+  max_points: 2000000   # bound on the points kept

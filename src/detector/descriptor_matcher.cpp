@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <stdexcept>
+#include <vector>
 
 #include "intensity_loop_closure/common/descriptor_distance.h"
 
@@ -68,6 +70,30 @@ std::vector<std::pair<int, int>> matchWith(int rows_a, int rows_b, const Distanc
   return pairs;
 }
 
+/// Every Hamming distance between the rows of @p a and @p b (a.rows x b.rows, row-major), in one
+/// ILC_POPCNT_CLONES function: inlined into the matcher's lambdas, the distances would take the
+/// baseline target's software popcount instead of the POPCNT instruction.
+ILC_POPCNT_CLONES void hammingTable(const cv::Mat& a, const cv::Mat& b,
+                                    std::vector<uint16_t>& table) {
+  const auto bytes = static_cast<std::size_t>(a.cols);
+  const auto rows_b = static_cast<std::size_t>(b.rows);
+  table.resize(static_cast<std::size_t>(a.rows) * rows_b);
+  uint16_t* out = table.data();
+  for (int i = 0; i < a.rows; ++i, out += rows_b) {
+    const uint8_t* row = a.ptr(i);
+    if (bytes == 32) {
+      for (std::size_t j = 0; j < rows_b; ++j)
+        out[j] = static_cast<uint16_t>(hammingDistanceFixed<4>(row, b.ptr(static_cast<int>(j))));
+    } else if (bytes == 64) {
+      for (std::size_t j = 0; j < rows_b; ++j)
+        out[j] = static_cast<uint16_t>(hammingDistanceFixed<8>(row, b.ptr(static_cast<int>(j))));
+    } else {
+      for (std::size_t j = 0; j < rows_b; ++j)
+        out[j] = static_cast<uint16_t>(hammingDistance(row, b.ptr(static_cast<int>(j)), bytes));
+    }
+  }
+}
+
 }  // namespace
 
 std::vector<std::pair<int, int>> matchDescriptors(const cv::Mat& query, const cv::Mat& candidate,
@@ -82,22 +108,16 @@ std::vector<std::pair<int, int>> matchDescriptors(const cv::Mat& query, const cv
     const auto bytes = static_cast<std::size_t>(a.cols);
     // max_hamming is per 256 bits (ORB's length): longer descriptors get proportionally more.
     const double max_d = config.max_hamming * static_cast<double>(8 * bytes) / 256.0;
-    if (bytes == 32) {
-      return matchWith(
-          a.rows, b.rows,
-          [&](int i, int j) { return double(hammingDistanceFixed<4>(a.ptr(i), b.ptr(j))); }, max_d,
-          config);
-    }
-    if (bytes == 64) {
-      return matchWith(
-          a.rows, b.rows,
-          [&](int i, int j) { return double(hammingDistanceFixed<8>(a.ptr(i), b.ptr(j))); }, max_d,
-          config);
-    }
+    if (bytes > 8000) throw std::invalid_argument("matchDescriptors: descriptors over 8000 bytes");
+    std::vector<uint16_t> table;
+    hammingTable(a, b, table);
+    const auto rows_b = static_cast<std::size_t>(b.rows);
     return matchWith(
         a.rows, b.rows,
-        [&](int i, int j) { return double(hammingDistance(a.ptr(i), b.ptr(j), bytes)); }, max_d,
-        config);
+        [&](int i, int j) {
+          return double(table[static_cast<std::size_t>(i) * rows_b + static_cast<std::size_t>(j)]);
+        },
+        max_d, config);
   }
   if (a.type() != CV_32FC1) throw std::invalid_argument("matchDescriptors: unsupported type");
   const auto dims = static_cast<std::size_t>(a.cols);

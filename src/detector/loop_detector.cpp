@@ -890,15 +890,23 @@ void LoopDetector::verifyCandidates(const Features& features, const std::vector<
 }
 
 DetectionResult LoopDetector::compare(const PointView& scan, double stamp, uint64_t match_id) {
+  const auto t = Clock::now();
+  Panorama panorama = builder_->build(scan);
+  const double projection_ms = msSince(t);
+  DetectionResult result = comparePanorama(std::move(panorama), stamp, match_id);
+  result.timings.projection_ms = projection_ms;
+  result.timings.total_ms += projection_ms;
+  return result;
+}
+
+DetectionResult LoopDetector::comparePanorama(Panorama panorama, double stamp, uint64_t match_id) {
   if (match_id >= keyframes_.size()) {
     throw std::out_of_range("keyframe " + std::to_string(match_id) + " is not in the database (" +
                             std::to_string(keyframes_.size()) + " keyframes)");
   }
   DetectionResult result;
+  result.panorama = std::move(panorama);
   auto t = Clock::now();
-  result.panorama = builder_->build(scan);
-  result.timings.projection_ms = msSince(t);
-  t = Clock::now();
   result.features = extractor_->extract(result.panorama);
   result.bev = extractBev(result.panorama);
   result.timings.extraction_ms = msSince(t);

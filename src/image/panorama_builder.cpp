@@ -8,6 +8,23 @@
 #include "intensity_loop_closure/image/spherical_projection.h"
 
 namespace ilc {
+
+void finishPanorama(Panorama& pano, const ProjectionConfig& config) {
+  if (config.fill_empty_rows) {
+    const std::vector<int> empty = findEmptyRows(pano.mask, config.empty_row_ratio);
+    const int filled = fillEmptyRows(pano, empty);
+    pano.pixels_filled += filled;
+    // Count the rows that actually received pixels (edge rows cannot be interpolated).
+    for (int r : empty) {
+      if (cv::countNonZero(pano.mask.row(r) == kPixelFilled) > 0) ++pano.empty_rows_filled;
+    }
+  }
+  if (config.fill_isolated_pixels) {
+    pano.pixels_filled += fillIsolatedPixels(pano, config.fill_max_range_ratio);
+  }
+  mapIntensity(pano.raw_intensity, pano.mask, config.intensity, pano.intensity);
+}
+
 PanoramaBuilder::PanoramaBuilder(const ProjectionConfig& config) : config_(config) {
   throwIfProblems(config_.validate(), "projection");
 }
@@ -59,19 +76,7 @@ void PanoramaBuilder::build(const PointView& points, Panorama& pano) const {
       break;
   }
   pano.mode = mode;
-  if (config_.fill_empty_rows) {
-    const std::vector<int> empty = findEmptyRows(pano.mask, config_.empty_row_ratio);
-    const int filled = fillEmptyRows(pano, empty);
-    pano.pixels_filled += filled;
-    // Count the rows that actually received pixels (edge rows cannot be interpolated).
-    for (int r : empty) {
-      if (cv::countNonZero(pano.mask.row(r) == kPixelFilled) > 0) ++pano.empty_rows_filled;
-    }
-  }
-  if (config_.fill_isolated_pixels) {
-    pano.pixels_filled += fillIsolatedPixels(pano, config_.fill_max_range_ratio);
-  }
-  mapIntensity(pano.raw_intensity, pano.mask, config_.intensity, pano.intensity);
+  finishPanorama(pano, config_);
 }
 
 }  // namespace ilc

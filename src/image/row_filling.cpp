@@ -73,6 +73,32 @@ int fillEmptyRows(Panorama& pano, const std::vector<int>& empty_rows) {
   return filled;
 }
 
+int fillColumnGaps(Panorama& pano, int max_gap, double max_range_ratio) {
+  if (max_gap < 1) return 0;
+  const int rows = pano.mask.rows;
+  const int cols = pano.mask.cols;
+  int filled = 0;
+  for (int c = 0; c < cols; ++c) {
+    int above = -1;  // the last measured row of this column
+    for (int r = 0; r < rows; ++r) {
+      if (pano.mask.at<uint8_t>(r, c) != kPixelMeasured) continue;
+      const int gap = r - above - 1;
+      if (above >= 0 && gap > 0 && gap <= max_gap &&
+          rangesAgree(pano.range.at<float>(above, c), pano.range.at<float>(r, c),
+                      max_range_ratio)) {
+        for (int g = above + 1; g < r; ++g) {
+          if (pano.mask.at<uint8_t>(g, c) != kPixelEmpty) continue;
+          blendPixel(pano, g, c, above, c, r, c,
+                     static_cast<float>(g - above) / static_cast<float>(r - above));
+          ++filled;
+        }
+      }
+      above = r;
+    }
+  }
+  return filled;
+}
+
 int fillIsolatedPixels(Panorama& pano, double max_range_ratio) {
   const int rows = pano.mask.rows;
   const int cols = pano.mask.cols;

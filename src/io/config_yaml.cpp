@@ -190,6 +190,29 @@ ProjectionConfig projectionConfigFromYaml(const YAML::Node& node, ProjectionConf
   return base;
 }
 
+LocalMapConfig localMapConfigFromYaml(const YAML::Node& node, LocalMapConfig base) {
+  readSection(node, "local_map.", [&](Section& in) {
+    in.read("enabled", base.enabled);
+    in.read("scans", base.scans);
+    in.read("distance", base.distance);
+    in.read("min_spacing", base.min_spacing);
+    in.read("min_rotation_deg", base.min_rotation_deg);
+    in.read("rows", base.rows);
+    in.read("range_ratio", base.range_ratio);
+    in.read("fill_gap_rows", base.fill_gap_rows);
+    in.read("max_gap", base.max_gap);
+    in.read("max_jump", base.max_jump);
+    in.read("max_points", base.max_points);
+  });
+  const auto problems = base.validate();
+  if (!problems.empty()) {
+    std::string text = "invalid local map configuration:";
+    for (const auto& problem : problems) text += "\n  " + problem;
+    throw ConfigError(text);
+  }
+  return base;
+}
+
 DecodeOptions decodeOptionsFromYaml(const YAML::Node& node, DecodeOptions base) {
   readSection(node, "cloud.", [&](Section& in) {
     in.read("intensity_field", base.intensity_field);
@@ -262,6 +285,7 @@ SensorPreset loadSensorPreset(const std::string& name_or_path) {
       if (const YAML::Node n = in.node("projection"))
         preset.projection = projectionConfigFromYaml(n);
       if (const YAML::Node n = in.node("cloud")) preset.cloud = decodeOptionsFromYaml(n);
+      if (const YAML::Node n = in.node("local_map")) preset.local_map = localMapConfigFromYaml(n);
       in.section("beams", [&](Section& b) { b.read("elevation_deg", preset.beam_elevation_deg); });
     });
     preset.beam_elevation_deg = beamElevations(preset);
@@ -377,6 +401,9 @@ DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::str
       }
       if (const YAML::Node n = in.node("cloud")) {
         s.preset.cloud = decodeOptionsFromYaml(n, s.preset.cloud);
+      }
+      if (const YAML::Node n = in.node("local_map")) {
+        s.preset.local_map = localMapConfigFromYaml(n, s.preset.local_map);
       }
       d.projection = s.preset.projection;
       if (const YAML::Node n = in.node("features")) d.features = featureConfigFromYaml(n, base_dir);

@@ -22,6 +22,9 @@
 #include <tf2_ros/transform_listener.h>
 #include <visualization_msgs/MarkerArray.h>
 #include <pluginlib/class_list_macros.hpp>
+#ifdef ILC_HAVE_PCL_ROS
+#include <pcl_ros/transforms.h>
+#endif
 
 #include "intensity_loop_closure/GetStatus.h"
 #include "intensity_loop_closure/LoopClosureArray.h"
@@ -29,6 +32,7 @@
 #include "intensity_loop_closure/SaveDatabase.h"
 #include "intensity_loop_closure/StageTiming.h"
 #include "intensity_loop_closure/detector/loop_detector.h"
+#include "intensity_loop_closure/image/local_map.h"
 #include "intensity_loop_closure/ros/loop_closure_messages.h"
 #include "intensity_loop_closure/ros/loop_markers.h"
 #include "intensity_loop_closure/ros/match_image.h"
@@ -93,6 +97,9 @@ class LoopClosureNodelet::Impl {
   /// The motion over the sweep that starts at @p reference, with pose @p pose there (from tf).
   std::optional<SweepMotion> sweepMotionAt(const std::string& frame, double reference,
                                            const Eigen::Isometry3d& pose);
+  /// The local map's points (in the frame and at the time of @p header, the keyframe's), moved
+  /// into fixed_frame with pcl_ros and tf when both are there.
+  void publishLocalMap(const std_msgs::Header& header);
   void publishMatches(const DetectionResult& result, const std_msgs::Header& header,
                       const std::vector<cv::Point2f>& match_pixels);
   void publishMarkers(const ros::Time& stamp, bool force);
@@ -116,7 +123,7 @@ class LoopClosureNodelet::Impl {
   std::thread worker_;
 
   ros::Subscriber cloud_sub_;
-  ros::Publisher closures_pub_, markers_pub_;
+  ros::Publisher closures_pub_, markers_pub_, local_map_pub_;
   std::unique_ptr<image_transport::ImageTransport> image_transport_;
   image_transport::Publisher panorama_pub_, matches_pub_;
   ros::ServiceServer save_srv_, reset_srv_, status_srv_;
@@ -131,6 +138,7 @@ class LoopClosureNodelet::Impl {
   bool tf_failing_ = false;
   std::optional<std::pair<double, Eigen::Isometry3d>> last_pose_;  ///< previous scan's, for deskew
   DeskewedScan deskewed_;
+  std::optional<LocalMap> local_map_;  ///< sparse sensors: keyframe images from the last scans
 
   // Counters and timings, read by get_status (stats_mutex_).
   std::atomic<uint64_t> received_{0};
@@ -138,6 +146,8 @@ class LoopClosureNodelet::Impl {
   uint64_t processed_ = 0, rejected_ = 0, errors_ = 0, loop_closures_ = 0;
   std::map<std::string, uint64_t> rejected_by_cause_;
   std::map<std::string, uint64_t> deskew_outcomes_;
+  std::map<std::string, uint64_t> local_map_outcomes_;
+  std::size_t local_map_scans_ = 0, local_map_points_ = 0, local_map_bytes_ = 0;
   std::string last_rejection_;
   DetectorStatus detector_status_;
   std::vector<TimingWindow> timings_;
@@ -201,6 +211,18 @@ LoopClosureNodelet::Impl::Impl(const std::string& name, ros::NodeHandle nh, ros:
   image_transport_ = std::make_unique<image_transport::ImageTransport>(nh);
   panorama_pub_ = image_transport_->advertise("panorama", 1);
   matches_pub_ = image_transport_->advertise("matches", 1);
+  const SensorPreset& preset = settings_.detector.preset;
+  if (preset.local_map.enabled) {
+    local_map_.emplace(preset.local_map, preset.projection);
+    if (o.publish_local_map)
+      local_map_pub_ = nh.advertise<sensor_msgs::PointCloud2>("local_map", 1);
+    if (o.fixed_frame.empty()) {
+      NODELET_WARN(
+          "sensor %s forms keyframes from a local map of its last %d scans, which needs their "
+          "poses: fixed_frame is not set, so every keyframe is rendered from its own scan alone",
+          preset.name.c_str(), preset.local_map.scans);
+    }
+  }
   if (!o.fixed_frame.empty()) {
     tf_buffer_ = std::make_unique<tf2_ros::Buffer>();
     tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, nh);
@@ -401,13 +423,35 @@ void LoopClosureNodelet::Impl::processScan(const QueuedScan& scan) {
   }
   const double conversion_ms = msSince(start);  // conversion and deskewing
 
+  // Sparse sensors: the keyframe's panorama from the local map of the last scans, registered by
+  // their tf poses (without a pose: from this scan alone, counted as no_pose).
+  Panorama map_panorama;
+  double map_ms = 0.0;
+  if (local_map_) {
+    const Clock::time_point t = Clock::now();
+    const LocalMapOutcome outcome = local_map_->add(deskewed.view, reference, pose);
+    local_map_->render(map_panorama);
+    map_ms = msSince(t);
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    ++local_map_outcomes_[toString(outcome)];
+    local_map_scans_ = local_map_->scans();
+    local_map_points_ = local_map_->points();
+    local_map_bytes_ = local_map_->bytes();
+  }
+
   DetectionResult result;
   std::vector<cv::Point2f> match_pixels;
   DetectorStatus status;
   {
     std::lock_guard<std::mutex> lock(detector_mutex_);
     try {
-      result = detector_->process(deskewed.view, reference, pose);
+      if (local_map_) {
+        result = detector_->processPanorama(std::move(map_panorama), reference, pose);
+        result.timings.projection_ms = map_ms;
+        result.timings.total_ms += map_ms;
+      } else {
+        result = detector_->process(deskewed.view, reference, pose);
+      }
     } catch (const ScanRejected& e) {
       // Nothing was stored. Other exceptions (index, memory) are errors, counted by the worker;
       // they leave store and index as they were, so the next scan goes on.
@@ -450,6 +494,9 @@ void LoopClosureNodelet::Impl::processScan(const QueuedScan& scan) {
     if (result.inserted) panorama_cache_.put(result.keyframe_id, result.panorama.intensity);
   }
   if (o.publish_markers && pose) publishMarkers(msg.header.stamp, !result.loop_closures.empty());
+  if (local_map_ && o.publish_local_map && local_map_pub_.getNumSubscribers() > 0) {
+    publishLocalMap(keyframe_header);
+  }
 
   std::lock_guard<std::mutex> lock(stats_mutex_);
   ++processed_;
@@ -460,6 +507,21 @@ void LoopClosureNodelet::Impl::processScan(const QueuedScan& scan) {
                                       t.query_ms,    t.verification_ms, t.insertion_ms,
                                       t.total_ms,    latency_ms};
   for (std::size_t i = 0; i < kStageCount; ++i) timings_[i].add(values[i]);
+}
+
+void LoopClosureNodelet::Impl::publishLocalMap(const std_msgs::Header& header) {
+  const sensor_msgs::PointCloud2 cloud = toXyziCloud(local_map_->cloud(), header);
+#ifdef ILC_HAVE_PCL_ROS
+  const std::string& fixed = settings_.options.fixed_frame;
+  if (tf_buffer_ && tf_buffer_->canTransform(fixed, header.frame_id, header.stamp)) {
+    sensor_msgs::PointCloud2 moved;
+    if (pcl_ros::transformPointCloud(fixed, cloud, moved, *tf_buffer_)) {
+      local_map_pub_.publish(moved);
+      return;
+    }
+  }
+#endif
+  local_map_pub_.publish(cloud);
 }
 
 void LoopClosureNodelet::Impl::publishMatches(const DetectionResult& result,
@@ -567,6 +629,13 @@ bool LoopClosureNodelet::Impl::onStatus(intensity_loop_closure::GetStatus::Reque
     res.deskew_outcomes.push_back(outcome);
     res.deskew_counts.push_back(count);
   }
+  for (const auto& [outcome, count] : local_map_outcomes_) {
+    res.local_map_outcomes.push_back(outcome);
+    res.local_map_counts.push_back(count);
+  }
+  res.local_map_scans = static_cast<uint32_t>(local_map_scans_);
+  res.local_map_points = local_map_points_;
+  res.local_map_bytes = local_map_bytes_;
   res.errors = errors_;
   res.keyframes = detector_status_.keyframes;
   res.loop_closures = loop_closures_;

@@ -41,9 +41,9 @@ std::string toString(QueuePolicy policy) { return enumName(policy, kQueuePolicyN
 
 const std::vector<std::string>& nodeletOptionNames() {
   static const std::vector<std::string> names = {
-      "queue_size",       "queue_policy",    "fixed_frame",     "tf_timeout",
-      "publish_panorama", "publish_matches", "publish_markers", "match_image_cache_mb",
-      "status_window",    "marker_period"};
+      "queue_size",       "queue_policy",    "fixed_frame",      "tf_timeout",
+      "publish_panorama", "publish_matches", "publish_markers",  "match_image_cache_mb",
+      "status_window",    "marker_period",   "publish_local_map"};
   return names;
 }
 
@@ -94,6 +94,7 @@ NodeletSettings nodeletSettingsFromYaml(const YAML::Node& params, const std::str
     take(rest, "publish_panorama", "true or false", o.publish_panorama);
     take(rest, "publish_matches", "true or false", o.publish_matches);
     take(rest, "publish_markers", "true or false", o.publish_markers);
+    take(rest, "publish_local_map", "true or false", o.publish_local_map);
     take(rest, "match_image_cache_mb", "0 to 65536 MB", o.match_image_cache_mb);
     take(rest, "status_window", "an integer from 1 to 100000", o.status_window);
     take(rest, "marker_period", "0 to 3600 seconds", o.marker_period);

@@ -40,7 +40,7 @@ LidarConfig ouster(const std::string& name) {
 }  // namespace
 
 std::vector<std::string> lidarPresetNames() {
-  return {"os1-64", "os1-128", "os0-128", "os2-128", "hdl64e", "vlp16"};
+  return {"os1-32", "os1-64", "os1-128", "os0-128", "os2-128", "hdl64e", "vlp16"};
 }
 
 namespace {
@@ -48,10 +48,12 @@ namespace {
 /// The preset without its beams.
 LidarConfig presetWithoutBeams(const std::string& raw_name) {
   const std::string name = normalisedName(raw_name);
-  if (name == "os1-64" || name == "os1-128") {
+  if (name == "os1-32" || name == "os1-64" || name == "os1-128") {
     LidarConfig c = ouster(name);
-    c.pixel_shift =
-        name == "os1-64" ? repeatShift(64, {18, 12, 6, 0}) : repeatShift(128, {24, 16, 8, 0});
+    // OS1-32 and OS1-64 (uniform beams at 1024 columns) stagger their beams in the same 4-beam
+    // pattern.
+    c.pixel_shift = name == "os1-128" ? repeatShift(128, {24, 16, 8, 0})
+                                      : repeatShift(name == "os1-32" ? 32 : 64, {18, 12, 6, 0});
     c.lidar_origin_z = 0.03618;
     c.min_range = 0.5;
     c.max_range = 120.0;

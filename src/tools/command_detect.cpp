@@ -24,6 +24,7 @@
 #include "intensity_loop_closure/eval/ground_truth.h"
 #include "intensity_loop_closure/io/config_yaml.h"
 #include "intensity_loop_closure/sim/sim_output.h"
+#include "local_map_run.h"
 
 namespace ilc {
 namespace tools {
@@ -36,8 +37,9 @@ struct DetectOptions {
   std::string config;
   std::string database;
   bool read_only = false;
-  bool no_deskew = false;  ///< leave the scans as measured even with --odometry
-  std::string odometry;    ///< TUM file of the poses the scans come with ("" = none)
+  bool no_deskew = false;            ///< leave the scans as measured even with --odometry
+  std::string local_map = "preset";  ///< "preset", "on" or "off": keyframe images from a local map
+  std::string odometry;              ///< TUM file of the poses the scans come with ("" = none)
   double stamp_tolerance = 0.05;
   double rate = 10.0;  ///< Hz, for inputs without stamps (KITTI .bin, PCD)
   int exclusion_window = -1;
@@ -155,10 +157,12 @@ void runDetect(DetectOptions o) {
   bool stamps_synthetic = false;
   std::map<std::string, std::size_t> deskew_outcomes;
   DeskewedScan deskewed;
+  std::optional<LocalMapRun> local_map;  // sparse sensors: keyframe images from the last scans
   forEachScan(o.input, o.topic, o.sensor, o.max_scans, [&](LoadedScan& scan, std::size_t i) {
     if (!detector) {
       config.projection = scan.preset.projection;
       sensor = scan.preset.name;
+      local_map.emplace(localMapChoice(scan.preset.local_map, o.local_map), scan.preset.projection);
       detector = std::make_unique<LoopDetector>(
           config,
           [&](const std::string& line) {
@@ -188,7 +192,14 @@ void runDetect(DetectOptions o) {
     ++scans;
     DetectionResult r;
     try {
-      r = detector->process(deskewed.view, stamp, pose);
+      if (local_map->enabled()) {
+        const double ms = local_map->add(deskewed.view, stamp, pose);
+        r = detector->processPanorama(local_map->panorama(), stamp, pose);
+        r.timings.projection_ms = ms;
+        r.timings.total_ms += ms;
+      } else {
+        r = detector->process(deskewed.view, stamp, pose);
+      }
     } catch (const std::invalid_argument& e) {
       ++rejected;
       std::cerr << "ilc detect: rejected " << scan.source << ": " << e.what() << "\n";
@@ -244,6 +255,8 @@ void runDetect(DetectOptions o) {
   j["deskew"] = {{"enabled", config.deskew.enabled},
                  {"reference", "start of the sweep"},
                  {"outcomes", deskew_outcomes}};
+  j["local_map"] = local_map->summary(odometry.empty() ? "none (every keyframe from its own scan)"
+                                                       : "--odometry");
   j["median_ms"] = total_ms.empty() ? 0.0 : quantile(total_ms, 0.5);
   j["p95_ms"] = total_ms.empty() ? 0.0 : quantile(total_ms, 0.95);
   nlohmann::json db;
@@ -327,6 +340,11 @@ void addDetectCommand(CLI::App& app) {
   cmd->add_flag("--no-deskew", o->no_deskew,
                 "With --odometry: leave the scans as measured instead of moving every point to "
                 "the start of its sweep (deskew: in the configuration)");
+  cmd->add_option("--local-map", o->local_map,
+                  "Keyframe images from a local map of the last scans, registered by --odometry "
+                  "(local_map: in the sensor preset; on for 16- and 32-beam sensors): preset, on "
+                  "or off")
+      ->check(CLI::IsMember({"preset", "on", "off"}));
   cmd->add_flag("--read-only", o->read_only,
                 "Query the --database without adding keyframes (localisation against a map)");
   cmd->add_option("--odometry", o->odometry,

@@ -33,6 +33,7 @@
 #include "intensity_loop_closure/image/panorama_builder.h"
 #include "intensity_loop_closure/io/config_yaml.h"
 #include "intensity_loop_closure/sim/sim_output.h"
+#include "local_map_run.h"
 
 namespace ilc {
 namespace tools {
@@ -45,8 +46,9 @@ struct EvaluateOptions {
   std::string ground_truth;
   std::string gt_format;  ///< "" = tum for bags, kitti for KITTI folders
   std::string times;
-  std::string odometry;    ///< TUM file of the odometry the scans come with ("" = none)
-  bool no_deskew = false;  ///< leave the scans as measured even with --odometry
+  std::string odometry;              ///< TUM file of the odometry the scans come with ("" = none)
+  bool no_deskew = false;            ///< leave the scans as measured even with --odometry
+  std::string local_map = "preset";  ///< "preset", "on" or "off": keyframe images from a local map
   OdometryNoise odometry_noise;
   PoseGraphConfig backend;
   double stamp_tolerance = 0.05;
@@ -326,7 +328,16 @@ void runEvaluate(const EvaluateOptions& o) {
 
   // Configuration.
   DetectorSettings settings = loadEvaluationSettings(o.config);
-  SensorPreset preset = o.sensor.empty() ? settings.preset : loadSensorPreset(o.sensor);
+  // The sensor: --sensor, else that of a configuration given with --config, else guessed from
+  // the first cloud (as ilc detect and ilc match do: the package's configuration names os1-64
+  // only as its default).
+  SensorPreset preset = settings.preset;
+  if (!o.sensor.empty()) {
+    preset = loadSensorPreset(o.sensor);
+  } else if (o.config.empty() || !settings.sensor_given) {
+    forEachScan(o.input, o.topic, nullptr, 0, 1,
+                [&](LoadedScan& scan, std::size_t) { preset = scan.preset; });
+  }
   LoopDetectorConfig base = settings.detector;
   if (o.exclusion_window >= 0) base.exclusion_window = o.exclusion_window;
   std::string model = o.model;
@@ -479,6 +490,9 @@ void runEvaluate(const EvaluateOptions& o) {
   std::map<std::string, std::size_t> deskew_outcomes;
   std::vector<double> deskew_ms, deskew_shift;
   DeskewedScan deskewed;
+  // Sparse sensors: each keyframe's panorama from the last scans, registered by the odometry.
+  LocalMapRun local_map(localMapChoice(preset.local_map, o.local_map), preset.projection);
+  PoseAssociation local_map_poses;
   std::vector<double> stamps;
   forEachScan(o.input, o.topic, &preset, n_train, n_eval, [&](LoadedScan& scan, std::size_t i) {
     double stamp = scan.stamp;
@@ -505,7 +519,16 @@ void runEvaluate(const EvaluateOptions& o) {
       deskew_shift.push_back(deskewed.max_shift);
     }
     ++deskew_outcomes[toString(deskewed.outcome)];
-    evaluation.process(deskewed.view, stamp + deskewed.reference_offset);
+    const double keyframe_stamp = stamp + deskewed.reference_offset;
+    if (local_map.enabled()) {
+      std::optional<Eigen::Isometry3d> pose;
+      if (!odometry_track.empty())
+        pose = associatePose(odometry_track, keyframe_stamp, o.stamp_tolerance, local_map_poses);
+      const double ms = local_map.add(deskewed.view, keyframe_stamp, pose);
+      evaluation.processPanorama(local_map.panorama(), keyframe_stamp, ms);
+    } else {
+      evaluation.process(deskewed.view, keyframe_stamp);
+    }
     progress.update(static_cast<double>(evaluation.scans()) / static_cast<double>(n_eval),
                     std::to_string(evaluation.scans()) + "/" + std::to_string(n_eval) + " scans");
   });
@@ -588,6 +611,8 @@ void runEvaluate(const EvaluateOptions& o) {
     }
     j["deskew"] = d;
   }
+  j["local_map"] = local_map.summary(o.odometry.empty() ? "none (every keyframe from its own scan)"
+                                                        : "--odometry");
   j["gt_distance_m"] = o.gt_distance;
   if (!o.odometry.empty()) {
     j["backend"] = {{"odometry", std::filesystem::absolute(o.odometry).string()},
@@ -891,7 +916,8 @@ void addEvaluateCommand(CLI::App& app) {
       ->required();
   cmd->add_option("--topic", o->topic, "Bag topic (default: the bag's PointCloud2 topic)");
   cmd->add_option("--sensor", o->sensor,
-                  "Sensor preset or YAML file (default: the configuration's `sensor`)");
+                  "Sensor preset or YAML file (default: the --config's `sensor`, else guessed from "
+                  "the first cloud)");
   cmd->add_option(
       "--ground-truth", o->ground_truth,
       "Ground-truth poses (bags: required; KITTI: default poses.txt or ../../poses/NN.txt)");
@@ -907,6 +933,11 @@ void addEvaluateCommand(CLI::App& app) {
   cmd->add_flag("--no-deskew", o->no_deskew,
                 "With --odometry: leave the scans as measured instead of moving every point to "
                 "the start of its sweep (deskew: in the configuration)");
+  cmd->add_option("--local-map", o->local_map,
+                  "Keyframe images from a local map of the last scans, registered by --odometry "
+                  "(local_map: in the sensor preset; on for 16- and 32-beam sensors): preset, on "
+                  "or off")
+      ->check(CLI::IsMember({"preset", "on", "off"}));
   cmd->add_option("--odometry-noise", o->odometry_noise.translation_std,
                   "Backend: odometry translation std, metres per sqrt(metre) travelled")
       ->default_val(o->odometry_noise.translation_std)

@@ -12,7 +12,10 @@
 #include "commands.h"
 #include "input_loader.h"
 #include "intensity_loop_closure/detector/loop_detector.h"
+#include "intensity_loop_closure/eval/ground_truth.h"
+#include "intensity_loop_closure/image/local_map.h"
 #include "intensity_loop_closure/io/config_yaml.h"
+#include "local_map_run.h"
 
 namespace ilc {
 namespace tools {
@@ -23,6 +26,9 @@ struct MatchOptions {
   InputSpec b;
   std::string config;
   std::vector<double> velocity_a, velocity_b;  ///< vx,vy,wz or vx,vy,vz,wx,wy,wz (m/s, rad/s)
+  std::string odometry_a, odometry_b;          ///< TUM poses of the scans of A's / B's input
+  double stamp_tolerance = 0.05;
+  std::string local_map = "preset";  ///< "preset", "on" or "off"
   bool json = false;
 };
 
@@ -45,6 +51,71 @@ std::optional<SweepMotion> motionOf(const std::vector<double>& v, const std::str
   return m;
 }
 
+/// One side of the match: its scan deskewed, and its panorama (of the scan, or of the local
+/// map of the scans up to it).
+struct Side {
+  LoadedScan scan;
+  DeskewedScan deskewed;
+  double stamp = 0.0;  ///< the keyframe's: the start of the sweep
+  std::optional<Panorama> map_panorama;
+  std::size_t map_scans = 0, map_points = 0;
+  std::string map_note;
+};
+
+/// Loads scan @p spec, deskews it (with @p velocity, else with the odometry's motion) and, with
+/// a local map, renders the map of the preset's last scans of the same bag topic up to it,
+/// registered by the odometry.
+Side loadSide(const InputSpec& spec, const std::vector<double>& velocity, const std::string& name,
+              const std::string& odometry_file, const MatchOptions& o, const DeskewConfig& d) {
+  std::vector<StampedPose> odometry;
+  if (!odometry_file.empty())
+    odometry = sortedByStamp(readGroundTruth(odometry_file, PoseFormat::kTum));
+  const auto prepare = [&](const LoadedScan& scan, DeskewedScan& out) {
+    const PointView view = scan.points.view();
+    std::optional<SweepMotion> motion = motionOf(velocity, name);
+    if (!motion && !odometry.empty()) {
+      const double start = scan.stamp + sweepReferenceOffset(view, d);
+      motion = sweepMotion(odometry, start, d.sweep_period, o.stamp_tolerance);
+    }
+    deskew(view, motion, d, out);
+    return scan.stamp + out.reference_offset;
+  };
+  Side side;
+  side.scan = loadScan(spec);
+  side.stamp = prepare(side.scan, side.deskewed);
+  const LocalMapConfig lc = localMapChoice(side.scan.preset.local_map, o.local_map);
+  if (!lc.enabled) return side;
+  LocalMap map(lc, side.scan.preset.projection);
+  const bool bag = spec.path.size() > 4 && spec.path.compare(spec.path.size() - 4, 4, ".bag") == 0;
+  PoseAssociation counts;
+  const auto poseAt = [&](double t) -> std::optional<Eigen::Isometry3d> {
+    if (odometry.empty()) return std::nullopt;
+    return associatePose(odometry, t, o.stamp_tolerance, counts);
+  };
+  if (bag && !odometry.empty()) {
+    // The scans before this one on the same topic, oldest first.
+    const auto before = static_cast<std::size_t>(lc.scans - 1);
+    const std::size_t first = spec.index >= before ? spec.index - before : 0;
+    for (std::size_t k = first; k < spec.index; ++k) {
+      InputSpec earlier = spec;
+      earlier.index = k;
+      const LoadedScan s = loadScan(earlier);
+      DeskewedScan ds;
+      const double t = prepare(s, ds);
+      map.add(ds.view, t, poseAt(t));
+    }
+  }
+  const LocalMapOutcome outcome = map.add(side.deskewed.view, side.stamp, poseAt(side.stamp));
+  side.map_panorama = map.render();
+  side.map_scans = map.scans();
+  side.map_points = map.points();
+  side.map_note = outcome == LocalMapOutcome::kNoPose
+                      ? "no pose (--odometry): the map holds this scan alone"
+                  : !bag ? "not a bag: the map holds this scan alone"
+                         : toString(outcome);
+  return side;
+}
+
 void runMatch(MatchOptions o) {
   DetectorSettings settings = loadDetectorSettings(o.config);
   // The sensor: --sensor, else that of a configuration given with --config, else guessed from
@@ -53,8 +124,14 @@ void runMatch(MatchOptions o) {
     o.a.sensor = settings.preset.name;
   }
   if (o.b.sensor.empty()) o.b.sensor = o.a.sensor;
-  const LoadedScan a = loadScan(o.a);
-  const LoadedScan b = loadScan(o.b);
+  // Each scan at the start of its sweep, deskewed there when its velocity or the odometry gives
+  // the motion; a local map's panorama for sensors that form keyframes from one.
+  const DeskewConfig& d = settings.detector.deskew;
+  const Side sa = loadSide(o.a, o.velocity_a, "--velocity-a", o.odometry_a, o, d);
+  const Side sb = loadSide(o.b, o.velocity_b, "--velocity-b",
+                           o.odometry_b.empty() ? o.odometry_a : o.odometry_b, o, d);
+  const LoadedScan& a = sa.scan;
+  const LoadedScan& b = sb.scan;
   if (a.preset.name != b.preset.name) {
     throw std::invalid_argument("the scans need one sensor preset: A is " + a.preset.name +
                                 ", B is " + b.preset.name + " (give --sensor)");
@@ -65,13 +142,16 @@ void runMatch(MatchOptions o) {
   config.read_only = false;
   config.exclusion_window = 0;
   LoopDetector detector(config);
-  // Each scan at the start of its sweep, deskewed there when its velocity is given.
-  const DeskewedScan da =
-      deskew(a.points.view(), motionOf(o.velocity_a, "--velocity-a"), config.deskew);
-  const DeskewedScan db =
-      deskew(b.points.view(), motionOf(o.velocity_b, "--velocity-b"), config.deskew);
-  detector.process(da.view, a.stamp + da.reference_offset);
-  const DetectionResult r = detector.compare(db.view, b.stamp + db.reference_offset, 0);
+  const DeskewedScan& da = sa.deskewed;
+  const DeskewedScan& db = sb.deskewed;
+  if (sa.map_panorama) {
+    detector.processPanorama(*sa.map_panorama, sa.stamp);
+  } else {
+    detector.process(da.view, sa.stamp);
+  }
+  const DetectionResult r = sb.map_panorama
+                                ? detector.comparePanorama(*sb.map_panorama, sb.stamp, 0)
+                                : detector.compare(db.view, sb.stamp, 0);
   const LoopCandidate& c = r.candidates.at(0);
   const bool accepted = !r.loop_closures.empty();
   Eigen::Matrix4d t = Eigen::Matrix4d::Identity();
@@ -134,6 +214,17 @@ void runMatch(MatchOptions o) {
     j["time_ms"] = r.timings.total_ms;
     j["deskew_a"] = toString(da.outcome);
     j["deskew_b"] = toString(db.outcome);
+    for (const auto& [key, side] :
+         {std::make_pair("local_map_a", &sa), std::make_pair("local_map_b", &sb)}) {
+      if (!side->map_panorama) {
+        j[key] = {{"enabled", false}};
+        continue;
+      }
+      j[key] = {{"enabled", true},
+                {"scans", side->map_scans},
+                {"points", side->map_points},
+                {"note", side->map_note}};
+    }
     std::cout << j.dump() << "\n";
     return;
   }
@@ -147,7 +238,11 @@ void runMatch(MatchOptions o) {
     std::cout << "B in A: x " << xyz.x() << " m, y " << xyz.y() << " m, z " << xyz.z() << " m, yaw "
               << yaw << " deg, rmse " << rmse << " m\n";
   }
-  if (!o.velocity_a.empty() || !o.velocity_b.empty()) {
+  if (sa.map_panorama || sb.map_panorama) {
+    std::cout << "local maps: A " << sa.map_scans << " scans (" << sa.map_note << "), B "
+              << sb.map_scans << " scans (" << sb.map_note << ")\n";
+  }
+  if (!o.velocity_a.empty() || !o.velocity_b.empty() || !o.odometry_a.empty()) {
     std::cout << "deskew: A " << toString(da.outcome) << ", B " << toString(db.outcome)
               << " (poses at the start of each sweep)\n";
   }
@@ -175,6 +270,21 @@ void addMatchCommand(CLI::App& app) {
                   "vx,vy,vz,wx,wy,wz (m/s, rad/s); A is deskewed to the start of its sweep")
       ->delimiter(',');
   cmd->add_option("--velocity-b", o->velocity_b, "Same for scan B")->delimiter(',');
+  cmd->add_option("--odometry", o->odometry_a,
+                  "TUM poses of the scans of A's input (and of B's, without --odometry-b): the "
+                  "motion over each sweep, and the local map of sparse sensors (local_map: in "
+                  "the sensor preset), formed from the scans of the bag topic up to A or B")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--odometry-b", o->odometry_b, "TUM poses of the scans of B's input")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--stamp-tolerance", o->stamp_tolerance,
+                  "Seconds between a scan's stamp and the odometry pose it takes")
+      ->default_val(0.05)
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--local-map", o->local_map,
+                  "Keyframe images from a local map: preset (on for 16- and 32-beam sensors), on "
+                  "or off")
+      ->check(CLI::IsMember({"preset", "on", "off"}));
   cmd->add_flag("--json", o->json, "Print one JSON object");
   cmd->callback([o]() {
     MatchOptions options = *o;

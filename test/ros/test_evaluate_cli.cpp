@@ -220,6 +220,47 @@ TEST(EvaluateCli, DefaultDriveMeetsTheTrustGoals) {
   std::filesystem::remove_all(out);
 }
 
+TEST(EvaluateCli, Vlp16DriveWithLocalMapsMeetsTheSparseSensorGoals) {
+  // The default drive's route and town, seen by a VLP-16: one 16-row scan has almost no
+  // keypoints, so each keyframe is rendered from the local map of its last scans (the vlp16
+  // preset), registered by the simulated odometry.
+  const std::string sim = tempDir("vlp16_sim"), out = tempDir("vlp16_out"),
+                    single = tempDir("vlp16_single");
+  const nlohmann::json j = simulateAndEvaluateWithBackend("--sensor vlp16", sim, out);
+  const nlohmann::json& m = j["local_map"];
+  ASSERT_TRUE(m["enabled"].get<bool>());
+  EXPECT_EQ(m["outcomes"]["accumulated"], j["scans_evaluated"]);
+  EXPECT_EQ(m["scans_p50"].get<double>(), m["config"]["scans"].get<double>());
+  // The memory of the map: each scan keeps at most one point per pixel of the 64 x 1024 grid,
+  // 16 bytes each (measured 2.5 MB).
+  EXPECT_LE(m["bytes_max"].get<double>(), m["config"]["scans"].get<double>() * 64 * 1024 * 16);
+  const nlohmann::json& verified = row(j, kDefault, true);
+  // The goals: at least 150 ORB keypoints per keyframe (median; measured 237), verified
+  // max F1 at least 0.80 (0.932) with no closure wrong by more than 2 m / 10 degrees (0 of 388).
+  EXPECT_GE(verified["keypoints_median"].get<double>(), 150.0);
+  EXPECT_GE(verified["max_f1"].get<double>(), 0.80);
+  EXPECT_EQ(verified["closure_pose_error"]["wrong_2m_10deg"].get<int>(), 0);
+  const nlohmann::json& t = verified["trajectory"];
+  EXPECT_LE(t["ate_optimised_m"].get<double>(), t["ate_odometry_m"].get<double>() / 5.0);
+
+  // The same drive with one scan per keyframe (its 16 rows): the reference the local map must
+  // beat (measured: 5 keypoints, max F1 0.393).
+  const Result r =
+      run("evaluate " + sim + "/sequence.bag --ground-truth " + sim +
+          "/ground_truth_tum.txt --odometry " + sim +
+          "/odometry_tum.txt --stamp-tolerance 0.1 --local-map off -q --out " + single);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const nlohmann::json one = readJson(single + "/summary.json");
+  EXPECT_FALSE(one["local_map"]["enabled"].get<bool>());
+  const nlohmann::json& one_verified = row(one, kDefault, true);
+  std::printf("VLP-16: local map max F1 %.3f, %.0f keypoints; one scan %.3f, %.0f keypoints\n",
+              verified["max_f1"].get<double>(), verified["keypoints_median"].get<double>(),
+              one_verified["max_f1"].get<double>(), one_verified["keypoints_median"].get<double>());
+  EXPECT_GT(verified["max_f1"].get<double>(), one_verified["max_f1"].get<double>());
+  EXPECT_LT(one_verified["keypoints_median"].get<double>(), 150.0);
+  for (const std::string& d : {sim, out, single}) std::filesystem::remove_all(d);
+}
+
 TEST(EvaluateCli, KittiFolderUsesTheCalibrationForLidarPoses) {
   ILC_SHARED_DATA_OR_SKIP(data);
   // Scans 0-5 and 15 of KITTI 00; with no exclusion window each of 1-5 has a true loop with

@@ -3,10 +3,15 @@
 
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
 
+#include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -181,6 +186,73 @@ TEST(IlcCli, MatchRecoversTheSdkPoseBetweenTwoOusterFrames) {
   EXPECT_NEAR(t[0], 1.0, 1e-3);  // hardly any rotation
   EXPECT_EQ(t[12], 0.0);
   EXPECT_EQ(t[15], 1.0);
+}
+
+/// The poses of a TUM file (stamp x y z qx qy qz qw), in order.
+std::vector<Eigen::Isometry3d> readTum(const std::string& path) {
+  std::ifstream in(path);
+  std::vector<Eigen::Isometry3d> poses;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream f(line);
+    double t, x, y, z, qx, qy, qz, qw;
+    f >> t >> x >> y >> z >> qx >> qy >> qz >> qw;
+    Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
+    p.linear() = Eigen::Quaterniond(qw, qx, qy, qz).normalized().toRotationMatrix();
+    p.translation() = Eigen::Vector3d(x, y, z);
+    poses.push_back(p);
+  }
+  return poses;
+}
+
+TEST(IlcCli, MatchOfVlp16ScansFromTheirLocalMaps) {
+  // 40 scans of a simulated VLP-16 drive with its odometry; scans 25 and 29 (4 m apart on one
+  // street). The vlp16 preset renders each from the local map of its last 8 scans.
+  const std::string sim = ilc::test::freshTempDir("ilc_cli", "vlp16");
+  const Result s = ilc("simulate --sensor vlp16 --route short --scans 40 --seed 1 -q --out " + sim);
+  ASSERT_EQ(s.status, 0) << s.out;
+  const std::string bag = sim + "/sequence.bag";
+  const std::string args = "match " + bag + " " + bag + " --index-a 25 --index-b 29 --json";
+  const Result run = ilc(args + " --odometry " + sim + "/odometry_tum.txt --stamp-tolerance 0.1");
+  ASSERT_EQ(run.status, 0) << run.out;
+  const nlohmann::json j = lastJson(run);
+  EXPECT_EQ(j["sensor"], "vlp16");
+  EXPECT_TRUE(j["local_map_a"]["enabled"].get<bool>());
+  EXPECT_EQ(j["local_map_a"]["scans"], 8);
+  EXPECT_EQ(j["local_map_b"]["scans"], 8);
+  EXPECT_EQ(j["deskew_a"], "applied");
+  // The 150 keypoints per keyframe, and the pose of B in A against the ground truth
+  // within the revisit tests' 0.3 m and 2 degrees.
+  EXPECT_GE(j["keypoints_a"].get<int>(), 150);
+  ASSERT_TRUE(j["accepted"].get<bool>()) << j["reason"];
+  const std::vector<Eigen::Isometry3d> truth = readTum(sim + "/ground_truth_tum.txt");
+  ASSERT_EQ(truth.size(), 40U);
+  const Eigen::Isometry3d expected = truth[25].inverse() * truth[29];
+  const auto t = j["transform"].get<std::vector<double>>();
+  Eigen::Matrix4d m;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) m(r, c) = t[static_cast<std::size_t>(4 * r + c)];
+  const Eigen::Isometry3d error = expected.inverse() * Eigen::Isometry3d(m);
+  std::printf("vlp16 local maps: %d keypoints, %d inliers, %.3f m and %.3f deg off\n",
+              j["keypoints_a"].get<int>(), j["inliers"].get<int>(), error.translation().norm(),
+              Eigen::AngleAxisd(error.rotation()).angle() * 180.0 / M_PI);
+  EXPECT_LT(error.translation().norm(), 0.3);
+  EXPECT_LT(Eigen::AngleAxisd(error.rotation()).angle() * 180.0 / M_PI, 2.0);
+
+  // Without the odometry each map holds its scan alone, and says so; --local-map off gives the
+  // 16-row panoramas of the scans themselves, with next to no keypoints.
+  const Result alone = ilc(args);
+  ASSERT_EQ(alone.status, 0) << alone.out;
+  const nlohmann::json a = lastJson(alone);
+  EXPECT_EQ(a["local_map_a"]["scans"], 1);
+  EXPECT_NE(a["local_map_a"]["note"].get<std::string>().find("no pose"), std::string::npos);
+  const Result off = ilc(args + " --local-map off");
+  ASSERT_EQ(off.status, 0) << off.out;
+  const nlohmann::json o = lastJson(off);
+  EXPECT_FALSE(o["local_map_a"]["enabled"].get<bool>());
+  EXPECT_LT(o["keypoints_a"].get<int>(), 150);
+  std::filesystem::remove_all(sim);
 }
 
 TEST(IlcCli, MatchRejectsScansOfDifferentPlaces) {

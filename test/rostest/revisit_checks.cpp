@@ -10,6 +10,15 @@
 namespace ilc {
 namespace test {
 
+KeyframeTruth truthOf(const RevisitBags& bags) {
+  KeyframeTruth truth;
+  for (const SimulatedBag* b : {&bags.first, &bags.second}) {
+    truth.stamps.insert(truth.stamps.end(), b->stamps.begin(), b->stamps.end());
+    truth.poses.insert(truth.poses.end(), b->poses.begin(), b->poses.end());
+  }
+  return truth;
+}
+
 double checkClosure(const intensity_loop_closure::LoopClosure& c, const KeyframeTruth& truth,
                     std::size_t last_candidate, const ClosureTolerance& tol) {
   const std::size_t n = truth.poses.size();
@@ -49,9 +58,11 @@ double checkClosure(const intensity_loop_closure::LoopClosure& c, const Keyframe
   const Eigen::Isometry3d error = expected.inverse() * got;
   const double t_err = error.translation().norm();
   const double r_err = Eigen::AngleAxisd(error.rotation()).angle() * 180.0 / M_PI;
-  EXPECT_LT(t_err, tol.translation)
+  const bool planar = c.source == intensity_loop_closure::LoopClosure::SOURCE_BEV_PLANAR;
+  EXPECT_LT(t_err, planar ? std::max(tol.translation, tol.planar_translation) : tol.translation)
       << "query " << q << " match " << m << ": expected t = " << expected.translation().transpose()
-      << ", got " << got.translation().transpose();
+      << ", got " << got.translation().transpose() << " (source " << int(c.source) << ", "
+      << c.inliers << " inliers)";
   EXPECT_LT(r_err, tol.rotation_deg) << "query " << q << " match " << m;
   return t_err;
 }

@@ -10,6 +10,7 @@
 #include <Eigen/Geometry>
 
 #include "intensity_loop_closure/LoopClosure.h"
+#include "revisit_bags.h"
 
 namespace ilc {
 namespace test {
@@ -20,6 +21,9 @@ struct KeyframeTruth {
   std::vector<Eigen::Isometry3d> poses;
 };
 
+/// @brief The ground truth of both bags' scans in the order they are played (first, second).
+KeyframeTruth truthOf(const RevisitBags& bags);
+
 /// @brief Tolerances of a loop closure against the ground truth.
 struct ClosureTolerance {
   double translation = 0.3;  ///< metres
@@ -29,12 +33,16 @@ struct ClosureTolerance {
   /// bird's-eye view sees 40 m around the sensor, and closes with a keyframe a few metres
   /// beyond the nearest one with the right pose.)
   double max_match_distance = 10.0;
+  /// A closure of the bird's-eye planar fit alone (source bev_planar): its translation at most
+  /// this far off, the trust issue's bound of an imprecise closure (0.5 m), since the planar fit
+  /// measures on an image of 0.4 m cells.
+  double planar_translation = 0.5;
 };
 /// @brief For the best closure of a scan (the first: most inliers).
 inline ClosureTolerance bestClosureTolerance() { return {}; }
 /// @brief For the other accepted candidates of a scan: the transform still within the
 /// verifier's inlier distance.
-inline ClosureTolerance otherClosureTolerance() { return {0.5, 3.0, 10.0}; }
+inline ClosureTolerance otherClosureTolerance() { return {0.5, 3.0, 10.0, 0.5}; }
 
 /// @brief Checks one closure (with gtest EXPECTs): stamps of both keyframes, verified, inliers,
 /// match id near the keyframe nearest to the query (among ids up to @p last_candidate), and the

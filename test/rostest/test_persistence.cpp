@@ -78,11 +78,7 @@ TEST(Persistence, SaveThenRestartFindsLoopsAgainstThePreviousSession) {
     EXPECT_EQ(start.snapshot_keyframes, n1);
     ASSERT_TRUE(playBag(bags.second.path, {remap}));
     ASSERT_TRUE(spinUntil([&] { return results.size() >= n2; }, 60.0)) << node.output();
-    KeyframeTruth truth;
-    for (const SimulatedBag* b : {&bags.first, &bags.second}) {
-      truth.stamps.insert(truth.stamps.end(), b->stamps.begin(), b->stamps.end());
-      truth.poses.insert(truth.poses.end(), b->poses.begin(), b->poses.end());
-    }
+    const KeyframeTruth truth = truthOf(bags);
     std::size_t with_loop = 0;
     for (const auto& r : results.messages()) {
       EXPECT_EQ(r->query_session, 2U);

@@ -2,6 +2,7 @@
 // every cloud is processed and gives a mono8 panorama of the sensor's size; nothing is rejected.
 #include <gtest/gtest.h>
 
+#include <map>
 #include <string>
 
 #include <ros/ros.h>
@@ -23,6 +24,9 @@ struct Case {
   std::string bag_topic;  ///< the bag's PointCloud2 topic
   std::size_t clouds;     ///< PointCloud2 messages in the bag
   int rows, cols;         ///< panorama size
+  /// The preset forms keyframes from local maps, but the launch sets no fixed_frame: every
+  /// keyframe from its own scan, counted as no_pose.
+  bool local_map_without_poses = false;
 };
 
 void playAndCheck(const Case& c) {
@@ -76,6 +80,15 @@ void playAndCheck(const Case& c) {
     EXPECT_GE(t.p95_ms, t.median_ms) << t.stage;
     EXPECT_GE(t.max_ms, t.p95_ms) << t.stage;
   }
+  std::map<std::string, uint64_t> local_map;
+  for (std::size_t i = 0; i < status.response.local_map_outcomes.size(); ++i)
+    local_map[status.response.local_map_outcomes[i]] = status.response.local_map_counts.at(i);
+  if (c.local_map_without_poses) {
+    EXPECT_EQ(local_map["no_pose"], c.clouds) << c.ns;
+    EXPECT_EQ(status.response.local_map_scans, 1U) << c.ns;
+  } else {
+    EXPECT_TRUE(local_map.empty()) << c.ns;
+  }
   EXPECT_EQ(status.response.timings.back().stage, "latency");
   EXPECT_GT(status.response.timings.back().median_ms, 0.0);
 }
@@ -95,8 +108,10 @@ TEST(RealBags, StandaloneNodeVls128) {
 }
 
 TEST(RealBags, StandaloneNodeVlp16) {
-  playAndCheck(
-      {"vlp16", "/vlp16/loop_closure", "velodyne/vlp16.bag", "/velodyne_points", 1, 16, 1024});
+  // The vlp16 preset renders keyframes from local maps at 64 rows; the recording holds one scan
+  // and no tf, so the keyframe is its scan alone, rendered on those 64 rows.
+  playAndCheck({"vlp16", "/vlp16/loop_closure", "velodyne/vlp16.bag", "/velodyne_points", 1, 64,
+                1024, true});
 }
 
 }  // namespace

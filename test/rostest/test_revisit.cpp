@@ -32,11 +32,7 @@ TEST(Revisit, LoopClosuresWithTheExpectedIdsAndTransforms) {
   const std::string& dir = tmp.path();
   const RevisitBags bags = writeRevisitBags(dir);
   const std::size_t n1 = bags.first.stamps.size(), n2 = bags.second.stamps.size();
-  KeyframeTruth truth;
-  for (const SimulatedBag* b : {&bags.first, &bags.second}) {
-    truth.stamps.insert(truth.stamps.end(), b->stamps.begin(), b->stamps.end());
-    truth.poses.insert(truth.poses.end(), b->poses.begin(), b->poses.end());
-  }
+  const KeyframeTruth truth = truthOf(bags);
 
   ros::NodeHandle nh;
   Collector<intensity_loop_closure::LoopClosureArray> results(nh, "/loop_closures");

@@ -194,7 +194,9 @@ class LoopDetector {
   /// before the call: the keyframe is committed in one transaction with its index update.
   DetectionResult process(const PointView& scan, double stamp,
                           const std::optional<Eigen::Isometry3d>& pose = std::nullopt);
-  /// @brief Same from a panorama already built with this detector's projection.
+  /// @brief Same from a panorama already built with this detector's projection, or rendered
+  /// from a local map of its sensor (LocalMap::render(): more rows, the same columns). The
+  /// keyframes of one database should come from one of the two.
   DetectionResult processPanorama(Panorama panorama, double stamp,
                                   const std::optional<Eigen::Isometry3d>& pose = std::nullopt);
   /// @brief Same from features already extracted with this detector's extractor (e.g. once per
@@ -214,6 +216,8 @@ class LoopDetector {
   /// (for `ilc match` and diagnostics): one candidate, verified whatever its score and whether
   /// or not verification is configured. Throws std::out_of_range for an unknown keyframe.
   DetectionResult compare(const PointView& scan, double stamp, uint64_t match_id);
+  /// @brief Same from a panorama (e.g. of a local map) instead of a scan.
+  DetectionResult comparePanorama(Panorama panorama, double stamp, uint64_t match_id);
 
   /// @brief Writes the held keyframes and the index snapshot now and waits for it (no-op in
   /// memory or read-only mode). Throws StoreError when keyframes stay held, IoError when the

@@ -8,6 +8,10 @@
 
 namespace ilc {
 
+/// @brief The steps after placing the points, as PanoramaBuilder::build() takes them: empty
+/// rows and isolated pixels filled (as @p config asks) and the intensity mapped to 8 bits.
+void finishPanorama(Panorama& pano, const ProjectionConfig& config);
+
 /// @brief Builds panoramas with a fixed configuration (validated at construction).
 class PanoramaBuilder {
  public:

@@ -19,6 +19,13 @@ std::vector<int> findEmptyRows(const cv::Mat& mask, double ratio);
 /// @return the number of pixels filled (marked kPixelFilled).
 int fillEmptyRows(Panorama& pano, const std::vector<int>& empty_rows);
 
+/// @brief Fills every run of at most @p max_gap empty pixels in a column whose measured pixels
+/// just above and below have ranges within @p max_range_ratio of the nearer one, by linear
+/// interpolation between them (the rows between the beams of a sparse sensor, as a local map
+/// leaves them where no scan reached). Only measured pixels bound a run.
+/// @return the number of pixels filled (marked kPixelFilled).
+int fillColumnGaps(Panorama& pano, int max_gap, double max_range_ratio);
+
 /// @brief Fills an empty pixel whose left and right (circularly), or else upper and lower,
 /// neighbours are both measured and whose ranges differ by at most @p max_range_ratio of the
 /// nearer one (no filling across depth edges). One pass over the original mask.

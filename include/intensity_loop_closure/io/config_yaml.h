@@ -10,6 +10,7 @@
 
 #include "intensity_loop_closure/detector/loop_detector.h"
 #include "intensity_loop_closure/image/cloud_decoder.h"
+#include "intensity_loop_closure/image/local_map.h"
 #include "intensity_loop_closure/image/projection_config.h"
 
 namespace ilc {
@@ -22,6 +23,8 @@ class ConfigError : public std::runtime_error {
 
 /// @brief Overlays the keys of a `projection:` map onto @p base. Throws ConfigError.
 ProjectionConfig projectionConfigFromYaml(const YAML::Node& node, ProjectionConfig base = {});
+/// @brief Overlays the keys of a `local_map:` map onto @p base. Throws ConfigError.
+LocalMapConfig localMapConfigFromYaml(const YAML::Node& node, LocalMapConfig base = {});
 /// @brief Overlays the keys of a `cloud:` map (intensity_field, ring_field, use_ring).
 DecodeOptions decodeOptionsFromYaml(const YAML::Node& node, DecodeOptions base = {});
 
@@ -40,6 +43,8 @@ struct SensorPreset {
   /// Beam elevations, degrees, row 0 = top, one per projection row: the preset's `beams:
   /// elevation_deg` table, else spread uniformly from fov_up_deg to -fov_down_deg.
   std::vector<double> beam_elevation_deg;
+  /// Keyframe images from several scans (`local_map:`): on in the 16- and 32-beam presets.
+  LocalMapConfig local_map;
 };
 SensorPreset loadSensorPreset(const std::string& name_or_path);
 /// @brief Names of the presets in config/sensors, sorted.

@@ -35,6 +35,9 @@ struct NodeletOptions {
   bool publish_panorama = true;
   bool publish_matches = true;
   bool publish_markers = true;
+  /// Publish `local_map` (sensor_msgs/PointCloud2: the points a local-map keyframe was rendered
+  /// from, in fixed_frame when tf has it, else in the sensor frame) while someone subscribes.
+  bool publish_local_map = false;
   /// Megabytes of PNG-compressed keyframe panoramas kept for the `matches` image (the oldest are
   /// dropped first; a match whose panorama is gone is drawn with its keypoints only). 0 = none.
   /// Measured: 34 KB per simulated OS1-64 panorama, 97 KB for the real OS2-128 street scan, so

@@ -19,4 +19,8 @@ RawCloud rawCloudOf(const sensor_msgs::PointCloud2& msg);
 PointBuffer fromPointCloud2(const sensor_msgs::PointCloud2& msg, const DecodeOptions& options,
                             DecodeStats* stats = nullptr);
 
+/// @brief A PointCloud2 of the valid points of @p points: float32 x, y, z and intensity, dense,
+/// unorganised (e.g. a local map for rviz).
+sensor_msgs::PointCloud2 toXyziCloud(const PointBuffer& points, const std_msgs::Header& header);
+
 }  // namespace ilc
