@@ -78,9 +78,10 @@ void pixelsOf(const float* __restrict xyzi, std::size_t n, const Eigen::Matrix4f
         (g.fov_up - atan2Selects(z - g.z0, std::sqrt(horizontal_sq))) * g.rows_per_radian;
     const float u = half_width * (1.0f - (atan2Selects(y, x) + g.offset) / kPi);
     // Bitwise &: no branches. NaN fails every comparison, so a non-finite point has no pixel
-    // (and only finite values in range are converted to int).
+    // (and only finite values in range are converted to int). u is within [0, width] but for
+    // the azimuth offset; within half a turn of that, one wrap below brings it into the image.
     const bool inside = (range >= g.min_range) & (range <= g.max_range) & (v >= -0.5f) &
-                        (v < last_row) & (u > -width) & (u < 2.0f * width);
+                        (v < last_row) & (u > -half_width) & (u < width + half_width);
     // azimuthToColumn(): round half up, modulo the width.
     int col = static_cast<int>((inside ? u : 0.0f) + 0.5f + width) - g.cols;
     col = col >= g.cols ? col - g.cols : col;

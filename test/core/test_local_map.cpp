@@ -332,5 +332,18 @@ TEST(LocalMap, RejectsInvalidConfigurationsNamingTheKey) {
   EXPECT_EQ(read.rows, 48);
 }
 
+TEST(LocalMap, OnInTheVlp16PresetOnlyAndOverriddenByADetectorConfiguration) {
+  // Measured (doc/pipeline.md#local-maps): it helps the VLP-16, not the 32- and 64-beam sensors.
+  for (const std::string& name : listSensorPresets()) {
+    EXPECT_EQ(loadSensorPreset(name).local_map.enabled, name == "vlp16") << name;
+  }
+  const DetectorSettings s =
+      detectorSettingsFromYaml(YAML::Load("{sensor: vlp16, local_map: {scans: 4}}"), "test");
+  EXPECT_TRUE(s.preset.local_map.enabled);
+  EXPECT_EQ(s.preset.local_map.scans, 4);
+  EXPECT_EQ(s.preset.local_map.rows, 64);
+  EXPECT_THROW(detectorSettingsFromYaml(YAML::Load("{local_map: {rows: 0}}"), "test"), ConfigError);
+}
+
 }  // namespace
 }  // namespace ilc

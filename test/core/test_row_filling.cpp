@@ -62,6 +62,43 @@ TEST(RowFilling, LeavesEdgeRowsAndUnsupportedPixelsEmpty) {
   EXPECT_EQ(p.mask.at<uint8_t>(3, 9), kPixelEmpty);
 }
 
+void clearPixel(Panorama& p, int r, int c) {
+  p.mask.at<uint8_t>(r, c) = kPixelEmpty;
+  p.raw_intensity.at<float>(r, c) = 0.0f;
+  p.range.at<float>(r, c) = 0.0f;
+}
+
+TEST(RowFilling, FillsShortGapsInAColumnBetweenSimilarRanges) {
+  Panorama p = fullPanorama(12, 4);
+  // Column 0: rows 0 and 4 (ranges 10 and 10.4, 4 % apart) bound a gap of 3.
+  p.range.at<float>(0, 0) = 10.0f;
+  p.range.at<float>(4, 0) = 10.4f;
+  for (int r = 1; r <= 3; ++r) clearPixel(p, r, 0);
+  // Column 1: rows 4 and 9 (ranges 14 and 14.5) bound a gap of 4, longer than allowed.
+  p.range.at<float>(9, 1) = 14.5f;
+  for (int r = 5; r <= 8; ++r) clearPixel(p, r, 1);
+  // Column 2: rows 0 and 3 (ranges 10 and 13, 30 % apart: a depth edge) bound a gap of 2.
+  for (int r = 1; r <= 2; ++r) clearPixel(p, r, 2);
+  // Column 3: an empty run at the top edge (nothing above to interpolate from).
+  for (int r = 0; r <= 1; ++r) clearPixel(p, r, 3);
+  EXPECT_EQ(fillColumnGaps(p, 3, 0.1), 3);
+  for (int r = 1; r <= 3; ++r) {
+    EXPECT_EQ(p.mask.at<uint8_t>(r, 0), kPixelFilled) << r;
+    const float w = static_cast<float>(r) / 4.0f;
+    EXPECT_FLOAT_EQ(p.raw_intensity.at<float>(r, 0), 40.0f * w);
+    EXPECT_NEAR(p.range.at<float>(r, 0), 10.0f + 0.4f * w, 1e-5f);
+    EXPECT_FLOAT_EQ(p.points.at<cv::Vec3f>(r, 0)[0], static_cast<float>(r));
+  }
+  for (int r = 5; r <= 8; ++r) EXPECT_EQ(p.mask.at<uint8_t>(r, 1), kPixelEmpty) << r;
+  for (int r = 1; r <= 2; ++r) EXPECT_EQ(p.mask.at<uint8_t>(r, 2), kPixelEmpty) << r;
+  for (int r = 0; r <= 1; ++r) EXPECT_EQ(p.mask.at<uint8_t>(r, 3), kPixelEmpty) << r;
+  // With gaps of 4 allowed, column 1 is filled too; 0 turns the filling off.
+  EXPECT_EQ(fillColumnGaps(p, 4, 0.1), 4);
+  Panorama q = fullPanorama(6, 2);
+  clearPixel(q, 2, 0);
+  EXPECT_EQ(fillColumnGaps(q, 0, 0.1), 0);
+}
+
 TEST(RowFilling, FillsIsolatedPixelsOnlyBetweenSimilarRanges) {
   Panorama p = fullPanorama(5, 10);
   p.mask.at<uint8_t>(2, 4) = kPixelEmpty;  // neighbours left/right at the same range
