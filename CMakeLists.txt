@@ -486,6 +486,8 @@ add_library(ilc_ros
   src/ros/match_image.cpp
   src/ros/loop_closure_messages.cpp
   src/ros/loop_markers.cpp
+  # LIO-SAM's external loop closures (issue 20)
+  src/ros/lio_sam_bridge.cpp
 )
 # Generated message headers (devel/include) as SYSTEM: they are not ours to warn about.
 target_include_directories(ilc_ros SYSTEM PUBLIC ${catkin_INCLUDE_DIRS}
@@ -526,6 +528,10 @@ ilc_target_warnings(loop_closure_node)
 add_executable(pose_graph_node src/ros/pose_graph_node.cpp)
 target_link_libraries(pose_graph_node ilc_ros ilc_backend)
 ilc_target_warnings(pose_graph_node)
+# LIO-SAM / LVI-SAM / liorf (issue 20): loop_closures -> lio_loop/loop_closure_detection.
+add_executable(lio_sam_bridge src/ros/lio_sam_bridge_node.cpp)
+target_link_libraries(lio_sam_bridge ilc_ros)
+ilc_target_warnings(lio_sam_bridge)
 
 # Measurement programs that need ROS (bags): they print tables, they are not tests.
 if(ILC_BUILD_BENCHMARKS)
@@ -554,7 +560,7 @@ if(CATKIN_ENABLE_TESTING)
   endforeach()
   # nodelet (issue 7): its parts, without a ROS master.
   foreach(name parameter_conversion nodelet_options scan_queue timing_window panorama_cache
-               match_image loop_markers loop_closure_messages)
+               match_image loop_markers loop_closure_messages lio_sam_bridge)
     catkin_add_gtest(test_${name} test/ros/test_${name}.cpp)
     target_link_libraries(test_${name} ilc_rosbag ilc_test_support ${GTEST_MAIN_LIBRARIES})
     ilc_target_warnings(test_${name})
@@ -612,10 +618,10 @@ if(CATKIN_ENABLE_TESTING)
   target_compile_definitions(ilc_rostest_support PRIVATE
     ILC_DEVEL_BIN_DIR="${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION}")
   ilc_target_warnings(ilc_rostest_support)
-  foreach(name real_bags revisit malformed persistence rviz backend)
+  foreach(name real_bags revisit malformed persistence rviz backend lio_sam)
     add_rostest_gtest(test_${name} test/rostest/${name}.test test/rostest/test_${name}.cpp)
     target_link_libraries(test_${name} ilc_rostest_support)
-    add_dependencies(test_${name} ilc_nodelet loop_closure_node pose_graph_node)
+    add_dependencies(test_${name} ilc_nodelet loop_closure_node pose_graph_node lio_sam_bridge)
     ilc_target_warnings(test_${name})
   endforeach()
   # Local maps of a VLP-16 in the nodelet (issue 19).
@@ -641,6 +647,7 @@ if(CATKIN_ENABLE_TESTING)
   roslaunch_add_file_check(launch/loop_closure.launch standalone:=true)
   roslaunch_add_file_check(launch/ouster.launch)
   roslaunch_add_file_check(launch/velodyne.launch)
+  roslaunch_add_file_check(launch/lio_sam.launch)
   roslaunch_add_file_check(launch/bag_playback.launch bag:=/tmp/recording.bag rviz:=false)
   roslaunch_add_file_check(launch/bag_playback.launch bag:=/tmp/recording.bag rviz:=false
     keep_alive:=true)
@@ -666,7 +673,8 @@ endif()
 install(TARGETS ${ILC_CORE_LIBRARIES} ilc_ros ilc_rosbag ilc_nodelet
   ARCHIVE DESTINATION ${ILC_LIB_DESTINATION}
   LIBRARY DESTINATION ${ILC_LIB_DESTINATION})
-install(TARGETS ilc loop_closure_node pose_graph_node RUNTIME DESTINATION ${ILC_BIN_DESTINATION})
+install(TARGETS ilc loop_closure_node pose_graph_node lio_sam_bridge
+  RUNTIME DESTINATION ${ILC_BIN_DESTINATION})
 install(FILES nodelet_plugins.xml DESTINATION share/${PROJECT_NAME})
 install(DIRECTORY include/ DESTINATION include)
 install(DIRECTORY launch config DESTINATION share/${PROJECT_NAME})
