@@ -16,7 +16,7 @@ tf_timeout: 0.1
 publish_panorama: true
 publish_matches: true
 publish_markers: true
-# The local map a keyframe was rendered from (16- and 32-beam presets, local_map: in the sensor
+# The local map a keyframe was rendered from (the vlp16 preset; local_map: in the sensor
 # preset) as a PointCloud2 on local_map, in fixed_frame when tf has it.
 publish_local_map: false
 # Megabytes of PNG-compressed keyframe panoramas kept for the matches image (oldest dropped

@@ -935,8 +935,7 @@ void addEvaluateCommand(CLI::App& app) {
                 "the start of its sweep (deskew: in the configuration)");
   cmd->add_option("--local-map", o->local_map,
                   "Keyframe images from a local map of the last scans, registered by --odometry "
-                  "(local_map: in the sensor preset; on for 16- and 32-beam sensors): preset, on "
-                  "or off")
+                  "(local_map: in the sensor preset, on for the VLP-16): preset, on or off")
       ->check(CLI::IsMember({"preset", "on", "off"}));
   cmd->add_option("--odometry-noise", o->odometry_noise.translation_std,
                   "Backend: odometry translation std, metres per sqrt(metre) travelled")

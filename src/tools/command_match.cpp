@@ -282,7 +282,7 @@ void addMatchCommand(CLI::App& app) {
       ->default_val(0.05)
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--local-map", o->local_map,
-                  "Keyframe images from a local map: preset (on for 16- and 32-beam sensors), on "
+                  "Keyframe images from a local map: preset (on for the VLP-16), on "
                   "or off")
       ->check(CLI::IsMember({"preset", "on", "off"}));
   cmd->add_flag("--json", o->json, "Print one JSON object");

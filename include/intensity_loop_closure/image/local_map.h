@@ -1,8 +1,9 @@
 #pragma once
 /// @file local_map.h
-/// @brief Keyframe images from the last few scans when one scan is too sparse (16- and 32-beam
-/// sensors): the scans are registered by the poses they come with and rendered as one panorama
-/// from the newest scan's pose, at a vertical resolution the features need.
+/// @brief Keyframe images from the last few scans when one scan is too sparse (a 16-beam sensor;
+/// 32 beams whose scans have too few keypoints): the scans are registered by the poses they come
+/// with and rendered as one panorama from the newest scan's pose, at a vertical resolution the
+/// features need.
 ///
 /// A VLP-16 scan is 16 rows: too few for FAST to find corners. While the sensor moves, the same
 /// surfaces are seen at other elevations, so the last N scans together fill the rows between the
@@ -31,7 +32,7 @@ namespace ilc {
 /// @brief How keyframe images are formed from several scans (`local_map:` in a sensor preset or
 /// the detector configuration).
 struct LocalMapConfig {
-  bool enabled = false;      ///< on in the 16- and 32-beam presets
+  bool enabled = false;      ///< on in the vlp16 preset
   int scans = 8;             ///< at most this many scans in the map (the newest included)
   double distance = 12.0;    ///< metres: older scans farther than this from the newest are dropped
                              ///< (0 = no limit)

@@ -43,7 +43,7 @@ struct SensorPreset {
   /// Beam elevations, degrees, row 0 = top, one per projection row: the preset's `beams:
   /// elevation_deg` table, else spread uniformly from fov_up_deg to -fov_down_deg.
   std::vector<double> beam_elevation_deg;
-  /// Keyframe images from several scans (`local_map:`): on in the 16- and 32-beam presets.
+  /// Keyframe images from several scans (`local_map:`): on in the vlp16 preset.
   LocalMapConfig local_map;
 };
 SensorPreset loadSensorPreset(const std::string& name_or_path);
