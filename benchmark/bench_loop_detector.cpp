@@ -41,19 +41,6 @@ struct Scans {
   std::vector<Features> keyframes;  // features of the scans the database is made of
 };
 
-PointView viewOf(const SimScan& s) {
-  PointView v;
-  v.size = s.size();
-  v.x = s.x.data();
-  v.y = s.y.data();
-  v.z = s.z.data();
-  v.intensity = s.intensity.data();
-  v.valid = s.valid.data();
-  v.height = static_cast<uint32_t>(s.rows);
-  v.width = static_cast<uint32_t>(s.cols);
-  return v;
-}
-
 const Scans& scans() {
   static const Scans s = [] {
     Scans out;
@@ -66,7 +53,7 @@ const Scans& scans() {
     for (std::size_t i = 0; i < 200; ++i) {
       SimScan scan;
       sim.render(i * n / 200, scan);
-      out.keyframes.push_back(extractor->extract(builder.build(viewOf(scan))));
+      out.keyframes.push_back(extractor->extract(builder.build(scan.view())));
     }
     for (std::size_t i = 0; i < 40; ++i) {
       SimScan scan;
@@ -126,7 +113,7 @@ void processAt(benchmark::State& state, bool on_disk) {
   std::size_t closures = 0;
   for (auto _ : state) {
     const SimScan& scan = s.queries[k % s.queries.size()];
-    const DetectionResult r = detector->process(viewOf(scan), 1e6 + static_cast<double>(k));
+    const DetectionResult r = detector->process(scan.view(), 1e6 + static_cast<double>(k));
     total.push_back(r.timings.total_ms);
     projection.push_back(r.timings.projection_ms);
     extraction.push_back(r.timings.extraction_ms);

@@ -29,6 +29,20 @@ std::size_t SimScan::validCount() const {
   return static_cast<std::size_t>(std::count(valid.begin(), valid.end(), uint8_t{1}));
 }
 
+PointView SimScan::view() const {
+  PointView v;
+  v.size = size();
+  v.x = x.data();
+  v.y = y.data();
+  v.z = z.data();
+  v.intensity = intensity.data();
+  v.valid = valid.data();
+  v.time = time.empty() ? nullptr : time.data();
+  v.height = static_cast<uint32_t>(rows);
+  v.width = static_cast<uint32_t>(cols);
+  return v;
+}
+
 LidarSimulator::LidarSimulator(const RayCaster& caster, LidarConfig lidar, SimulatorConfig config)
     : caster_(caster), lidar_(std::move(lidar)), config_(config) {
   const std::vector<std::string> errors = lidar_.validate();

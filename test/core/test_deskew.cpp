@@ -99,16 +99,7 @@ struct SimulatedSweep {
       seq.render(k, moving);
     }
   }
-  PointView view() const {
-    PointView v;
-    v.size = moving.x.size();
-    v.x = moving.x.data();
-    v.y = moving.y.data();
-    v.z = moving.z.data();
-    v.intensity = moving.intensity.data();
-    v.time = moving.time.data();
-    return v;
-  }
+  PointView view() const { return moving.view(); }
   /// The motion from the poses at the start and the end of the sweep, as from an odometry.
   SweepMotion motion() const {
     const double t0 = moving.stamp, t1 = moving.stamp + 0.1;

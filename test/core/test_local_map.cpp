@@ -21,17 +21,6 @@
 namespace ilc {
 namespace {
 
-PointView viewOf(const SimScan& s) {
-  PointView v;
-  v.size = s.x.size();
-  v.x = s.x.data();
-  v.y = s.y.data();
-  v.z = s.z.data();
-  v.intensity = s.intensity.data();
-  v.valid = s.valid.data();
-  return v;
-}
-
 /// A VLP-16 drive through the default town (no traffic, no noise, no per-beam errors, each scan
 /// taken at one instant), and a 64-beam sensor with the VLP-16's field of view and intensity.
 struct SparseDrive {
@@ -115,7 +104,7 @@ TEST(LocalMap, AccumulatedVlp16ScansReproduceTheDenseSensorsPanorama) {
   const auto first = k + 1 - static_cast<std::size_t>(lc.scans);
   for (std::size_t i = first; i <= k; ++i) {
     drive.seq.render(i, s);
-    EXPECT_EQ(map.add(viewOf(s), drive.seq.scanStamp(i), drive.pose(i)),
+    EXPECT_EQ(map.add(s.view(), drive.seq.scanStamp(i), drive.pose(i)),
               LocalMapOutcome::kAccumulated)
         << i;
   }
@@ -129,10 +118,10 @@ TEST(LocalMap, AccumulatedVlp16ScansReproduceTheDenseSensorsPanorama) {
   ProjectionConfig dense_projection = projection;
   dense_projection.mode = ProjectionMode::kSpherical;
   dense_projection.height = 64;
-  const Panorama dense = PanoramaBuilder(dense_projection).build(viewOf(dense_scan));
+  const Panorama dense = PanoramaBuilder(dense_projection).build(dense_scan.view());
   // The VLP-16's own scan alone, on the same grid (rows between its beams interpolated).
   LocalMap single(lc, projection);
-  EXPECT_EQ(single.add(viewOf(s), drive.seq.scanStamp(k), std::nullopt), LocalMapOutcome::kNoPose);
+  EXPECT_EQ(single.add(s.view(), drive.seq.scanStamp(k), std::nullopt), LocalMapOutcome::kNoPose);
   const Panorama one = single.render();
 
   const Agreement a = agreement(dense, accumulated);
@@ -155,8 +144,10 @@ TEST(LocalMap, AccumulatedVlp16ScansReproduceTheDenseSensorsPanorama) {
   const auto extractor = createFeatureExtractor(
       loadDetectorSettings(configDir() + "/loop_closure.yaml").detector.features);
   const std::size_t on_map = extractor->extract(accumulated).size();
+  ProjectionConfig sixteen_rows = projection;  // the scan's own 16 rows, by elevation
+  sixteen_rows.mode = ProjectionMode::kSpherical;
   const std::size_t on_one =
-      extractor->extract(PanoramaBuilder(projection).build(viewOf(s))).size();
+      extractor->extract(PanoramaBuilder(sixteen_rows).build(s.view())).size();
   std::printf("ORB keypoints: local map %zu, one 16-row scan %zu\n", on_map, on_one);
   EXPECT_GE(on_map, 150u);
   std::printf("ORB keypoints of the dense sensor: %zu\n", extractor->extract(dense).size());

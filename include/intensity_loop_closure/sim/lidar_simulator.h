@@ -12,6 +12,7 @@
 
 #include <Eigen/Geometry>
 
+#include "intensity_loop_closure/image/point_view.h"
 #include "intensity_loop_closure/sim/lidar_model.h"
 #include "intensity_loop_closure/sim/ray_caster.h"
 
@@ -45,6 +46,9 @@ struct SimScan {
   }
   /// @brief Number of pixels with a return.
   std::size_t validCount() const;
+  /// @brief The scan as the core takes it: a point per pixel (x, y, z, intensity, valid, time),
+  /// organised rows x cols. Valid while the scan is neither resized nor destroyed.
+  PointView view() const;
 };
 
 /// @brief Options of the simulation that are not properties of the sensor.
