@@ -63,6 +63,8 @@ verifier:                 # RANSAC on 3D-3D pairs (the keypoints' 3D points)
   min_azimuth_span: 0.0   # degrees of azimuth the inliers cover (off by default)
   min_keypoint_overlap: 0.5  # fraction of all keypoints (not only the pairs) that the fit puts
   overlap_distance: 1.0      # within this many metres of the other scan's keypoints, both ways
+  min_panorama_overlap: 0.58 # the same for a fit of the panorama's own pairs (a near-identity
+                             # fit of two places 190 m apart had 0.54; correct ones 0.595 and up)
   # Covariance of an accepted closure: covariance_scale x the fit's, plus these floors (the fit
   # alone is about 35x too confident); a consistent covariance gives NEES 6 (`ilc evaluate`).
   covariance_scale: 1.0

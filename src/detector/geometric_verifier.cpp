@@ -79,6 +79,8 @@ std::vector<std::string> VerifierConfig::validate() const {
     bad("min_height_spread", min_height_spread, "0 (off) or more metres");
   if (!(min_keypoint_overlap >= 0.0 && min_keypoint_overlap <= 1.0))
     bad("min_keypoint_overlap", min_keypoint_overlap, "0 (off) to 1");
+  if (!(min_panorama_overlap >= 0.0 && min_panorama_overlap <= 1.0))
+    bad("min_panorama_overlap", min_panorama_overlap, "0 (off) to 1");
   if (!(overlap_distance > 0.0)) bad("overlap_distance", overlap_distance, "more than 0 metres");
   if (!(covariance_scale > 0.0) || !std::isfinite(covariance_scale))
     bad("covariance_scale", covariance_scale, "more than 0, finite");

@@ -763,6 +763,18 @@ bool LoopDetector::verifyCandidate(const Features& features, const std::vector<c
   PairFit fit = verifyPairs(
       features, match, matchDescriptors(features.descriptors, match.descriptors, config_.matcher));
   c.matches = static_cast<int>(fit.used.size());
+  const double min_panorama_overlap = config_.verifier.min_panorama_overlap;
+  if (fit.v.accepted && min_panorama_overlap > 0.0 && fit.keypoint_overlap < min_panorama_overlap) {
+    // The panorama's own pairs need more of the scenes to agree (geometric_verifier.h); the
+    // bird's-eye paths below may still verify the candidate.
+    std::ostringstream why;
+    why.precision(3);
+    why << "the scenes do not overlap beyond the panorama's pairs (" << 100.0 * fit.keypoint_overlap
+        << " % of the keypoints within " << config_.verifier.overlap_distance
+        << " m, min_panorama_overlap " << 100.0 * min_panorama_overlap << " %)";
+    fit.v.accepted = false;
+    fit.v.reason = why.str();
+  }
   if (!fit.v.accepted && bev_extractor_ && !result.bev.empty() && !match.bev.empty()) {
     // The bird's-eye path: a planar fit of the bird's-eye features, then the panorama's
     // keypoints paired near where that fit moves them, verified as before (every check).

@@ -443,6 +443,7 @@ DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::str
         n.read("min_line_spread", v.min_line_spread);
         n.read("min_height_spread", v.min_height_spread);
         n.read("min_keypoint_overlap", v.min_keypoint_overlap);
+        n.read("min_panorama_overlap", v.min_panorama_overlap);
         n.read("overlap_distance", v.overlap_distance);
         n.read("covariance_scale", v.covariance_scale);
         n.read("min_translation_sd", v.min_translation_sd);

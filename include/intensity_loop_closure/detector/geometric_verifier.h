@@ -62,6 +62,11 @@ struct VerifierConfig {
   /// 0.64, median 0.89); on seed 5 the two closures wrong by more than 2 m / 10 degrees (near
   /// identity, 190 and 267 m away, 15 inliers each) have 0.43 and 0.30.
   double min_keypoint_overlap = 0.5;
+  /// The same for a fit of the panorama's own descriptor pairs (not the bird's-eye paths, whose
+  /// correct closures reach down to 0.50): seed 1, with keyframes 2 m apart, a near-identity fit
+  /// of two places 190 m apart (30 inliers, rotation sd 0.48 degrees) had 0.54, while correct
+  /// panorama closures had at least 0.595 (every scan a keyframe: 0.64). 0 = off.
+  double min_panorama_overlap = 0.0;
   double overlap_distance = 1.0;  ///< metres
   /// The covariance reported with an accepted fit: covariance_scale times the fit's
   /// sigma^2 (J^T J)^-1, plus min_translation_sd^2 on x, y, z and min_rotation_sd^2 on roll,
