@@ -297,6 +297,8 @@ set(ILC_CORE_TESTS
   deskew
   # local maps of sparse sensors (issue 19)
   local_map
+  # keyframe policy and exclusion in seconds and metres (issue 20)
+  keyframe_policy
   io_readers
   real_scans_kitti
   synthetic_scan
@@ -434,6 +436,7 @@ add_executable(ilc
   src/tools/local_map_run.cpp
   src/tools/command_panorama.cpp
   src/tools/feature_options.cpp
+  src/tools/keyframe_options.cpp
   src/tools/command_features.cpp
   src/tools/command_train_vocabulary.cpp
   src/tools/command_simulate.cpp

@@ -33,6 +33,21 @@ hbst:
 bow_normalise: false      # bow: divide by the score against the previous scan
 
 exclusion_window: 120     # candidates among the most recent N scans are ignored (paper: 120)
+exclusion_seconds: 0.0    # ...and those of the last N seconds (0 = off)
+exclusion_distance: 0.0   # ...and those less than N metres of travel back, by the scans' poses
+                          # (0 = off)
+keyframe:                 # which scans are kept for later scans to find (0 = criterion off)
+  min_distance: 3.0       # metres moved from the last keyframe, by the scan's pose (tf/odometry).
+                          # Seed 1, `ilc evaluate --odometry`: 23 % of the scans kept (every scan:
+                          # max F1 0.934, 39 MB of features; 3 m: 0.922, 8.8 MB, no wrong pose,
+                          # trajectory error 0.152 -> 0.147 m; 2 m: 0.912, a wrong closure)
+  min_rotation_deg: 0.0   # or degrees turned (a 360-degree scan turned in place sees the same
+                          # place: off)
+  max_interval: 0.0       # seconds, for scans without a pose (0 = every such scan is a keyframe)
+  query_all: true         # every scan is queried; a closure of a scan that is not a keyframe is
+                          # handed on to the last keyframe (by the motion between the two poses)
+  max_closures: 1         # closures per keyframe, its own and those handed on to it (0 = no
+                          # limit; without it the trajectory error above is 0.191 m)
 top_k: 5                  # candidates verified per scan (and bev.top_k more from the bird's-eye view)
 max_closures_per_scan: 1  # accepted closures returned per scan, most inliers first (0 = all): more
                           # closures of one scan to neighbouring keyframes count one measurement

@@ -12,7 +12,10 @@
 std_msgs/Header header
 
 # Keyframe ids in the database (0-based, unique across sessions; in read-only mode the query's
-# id is the one it would have had, and it is not stored).
+# id is the one it would have had, and it is not stored). A closure found by a scan that the
+# keyframe policy did not keep (keyframe.min_distance) is handed on to the last keyframe before
+# it: query_id, query_session, header.stamp and transform are then that keyframe's, by the
+# motion between the two poses.
 uint64 query_id
 uint64 match_id
 # Ids of the sessions (runs of the detector on the same database, 1-based) the two keyframes

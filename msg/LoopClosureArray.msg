@@ -6,11 +6,15 @@
 # PointCloud2's header.stamp for ouster_ros, velodyne_pointcloud and ilc simulate); frame_id:
 # the sensor frame of the query scan.
 std_msgs/Header header
-# Keyframe id given to the scan (0-based, unique across sessions) and its session id (1-based).
+# Keyframe id given to the scan (0-based, unique across sessions) and its session id (1-based);
+# for a scan that is not kept (read-only mode, or left out by the keyframe policy) the id it
+# would have had, which the next keyframe gets.
 uint64 query_id
 uint32 query_session
 # True when the scan was kept as a keyframe, indexed for later scans (false in read-only mode,
-# and when the database does not take writes and memory_fallback_keyframes are held already).
+# for a scan the keyframe policy leaves out (keyframe.min_distance: its closures are handed on
+# to the last keyframe), and when the database does not take writes and
+# memory_fallback_keyframes are held already).
 bool inserted
 # True when the keyframe was written to the database; false without a database (database_dir
 # ""), in read-only mode, and while it is held in memory because the database does not take

@@ -87,9 +87,10 @@ echo "demo: ilc evaluate --sweep paper (5 configurations, verification off and o
 rm -rf "$out/evaluation"
 # The odometry deskews every scan to the start of its sweep (the time of its stamp and of the
 # simulator's ground truth) and feeds the reference pose-graph backend, which shows what each
-# configuration's closures do to a map.
+# configuration's closures do to a map. Every scan is a keyframe, as in the paper (the package's
+# keyframe policy follows in 3c).
 "$ilc" evaluate "$out/drive/sequence.bag" --ground-truth "$out/drive/ground_truth_tum.txt" \
-  --odometry "$out/drive/odometry_tum.txt" --stamp-tolerance 0.1 \
+  --odometry "$out/drive/odometry_tum.txt" --stamp-tolerance 0.1 --every-scan \
   --sweep paper --train-input "$out/training_drive/sequence.bag" --out "$out/evaluation" \
   >"$out/evaluation.log"
 python3 - "$out/evaluation/summary.json" <<'PY'
@@ -125,8 +126,8 @@ simulate "$out/drive_os1_32" --sensor os1-32 --route town --seed 1
 for d in vlp16 os1_32; do
   rm -rf "$out/evaluation_$d"
   "$ilc" evaluate "$out/drive_$d/sequence.bag" --ground-truth "$out/drive_$d/ground_truth_tum.txt" \
-    --odometry "$out/drive_$d/odometry_tum.txt" --stamp-tolerance 0.1 --out "$out/evaluation_$d" \
-    >"$out/evaluation_$d.log"
+    --odometry "$out/drive_$d/odometry_tum.txt" --stamp-tolerance 0.1 --every-scan \
+    --out "$out/evaluation_$d" >"$out/evaluation_$d.log"
 done
 python3 - "$out/evaluation_vlp16/summary.json" "$out/evaluation_os1_32/summary.json" <<'PY'
 import json, sys
@@ -142,9 +143,32 @@ for path in sys.argv[1:]:
           f"{c['recall_at_100_precision']:7.3f} {c['median_ms_per_scan']:8.1f} {pe['accepted']:8d} "
           f"{pe['wrong_2m_10deg']:6d} {t.get('ate_optimised_m', float('nan')):8.3f}")
 PY
+
+# 3c. The package's keyframe policy on the default drive: a keyframe when the odometry says the
+# sensor moved 3 m, every scan still queried, one closure per keyframe.
+echo
+echo "demo: the keyframe policy (ilc evaluate, default configuration: a keyframe every 3 m)"
+rm -rf "$out/evaluation_keyframes"
+"$ilc" evaluate "$out/drive/sequence.bag" --ground-truth "$out/drive/ground_truth_tum.txt" \
+  --odometry "$out/drive/odometry_tum.txt" --stamp-tolerance 0.1 \
+  --out "$out/evaluation_keyframes" >"$out/evaluation_keyframes.log"
+python3 - "$out/evaluation/summary.json" "$out/evaluation_keyframes/summary.json" <<'PY'
+import json, sys
+print(f"{'keyframes':18s} {'kept':>11s} {'features':>9s} {'max F1':>7s} {'R@100P':>7s} "
+      f"{'ms/scan':>8s} {'closures':>8s} {'wrong':>6s} {'ATE opt':>8s}")
+policy = json.load(open(sys.argv[2]))
+name = next(c["name"] for c in policy["configurations"] if c["verification"])
+for label, j in (("every scan", json.load(open(sys.argv[1]))), ("every 3 m", policy)):
+    c = next(c for c in j["configurations"] if c["verification"] and c["name"] == name)
+    k, pe, t = c["keyframes"], c["closure_pose_error"], c.get("trajectory", {})
+    print(f"{label:18s} {k['keyframes']:5d} / {k['scans']:4d} {k['feature_bytes'] / 1e6:6.1f} MB "
+          f"{c['max_f1']:7.3f} {c['recall_at_100_precision']:7.3f} {c['median_ms_per_scan']:8.1f} "
+          f"{pe['accepted']:8d} {pe['wrong_2m_10deg']:6d} {t.get('ate_optimised_m', float('nan')):8.3f}")
+PY
 echo
 echo "demo: evaluation in $out/evaluation (summary.json, queries.csv, pr_curves.csv); the sparse"
-echo "demo: sensors' in $out/evaluation_vlp16 and $out/evaluation_os1_32"
+echo "demo: sensors' in $out/evaluation_vlp16 and $out/evaluation_os1_32, the keyframe policy's"
+echo "demo: in $out/evaluation_keyframes"
 echo "demo: plots in $out/plots (pr_curves.png, max_f1.png, timing.png, trajectory.png, optimised.png)"
 
 # 4. rviz on the drive: bag_playback.launch plays it into the nodelet and the reference backend

@@ -1,5 +1,7 @@
 #include "intensity_loop_closure/detector/detector_config.h"
 
+#include <cmath>
+
 #include "intensity_loop_closure/common/config_problems.h"
 #include "intensity_loop_closure/common/enum_names.h"
 
@@ -22,6 +24,23 @@ std::string toString(MatchDirections directions) { return enumName(directions, k
 
 IndexType parseIndexType(const std::string& text) { return parseEnum(text, "index", kIndexNames); }
 std::string toString(IndexType type) { return enumName(type, kIndexNames); }
+
+std::vector<std::string> KeyframeConfig::validate() const {
+  std::vector<std::string> problems;
+  const auto check = [&](const char* name, double value, const char* allowed) {
+    if (!(value >= 0.0) || !std::isfinite(value))
+      problems.push_back(
+          describeProblem(std::string("keyframe.") + name, formatDouble(value), allowed));
+  };
+  check("min_distance", min_distance, "metres, 0 (off) or more");
+  check("min_rotation_deg", min_rotation_deg, "degrees, 0 (off) or more");
+  check("max_interval", max_interval, "seconds, 0 (off) or more");
+  if (max_closures < 0) {
+    problems.push_back(describeProblem("keyframe.max_closures", std::to_string(max_closures),
+                                       "0 (no limit) or more"));
+  }
+  return problems;
+}
 
 std::vector<std::string> LoopDetectorConfig::validate() const {
   std::vector<std::string> problems;
@@ -46,6 +65,15 @@ std::vector<std::string> LoopDetectorConfig::validate() const {
   if (exclusion_window < 0) {
     add(describeProblem("exclusion_window", std::to_string(exclusion_window), "0 or more scans"));
   }
+  if (!(exclusion_seconds >= 0.0) || !std::isfinite(exclusion_seconds)) {
+    add(describeProblem("exclusion_seconds", formatDouble(exclusion_seconds),
+                        "seconds, 0 (off) or more"));
+  }
+  if (!(exclusion_distance >= 0.0) || !std::isfinite(exclusion_distance)) {
+    add(describeProblem("exclusion_distance", formatDouble(exclusion_distance),
+                        "metres, 0 (off) or more"));
+  }
+  for (const std::string& p : keyframe.validate()) add(p);
   if (top_k < 1) add(describeProblem("top_k", std::to_string(top_k), "1 or more"));
   if (max_closures_per_scan < 0) {
     add(describeProblem("max_closures_per_scan", std::to_string(max_closures_per_scan),

@@ -565,6 +565,7 @@ void LoopDetector::hold(Keyframe keyframe) {
 }
 
 void LoopDetector::holdOrDrop(Keyframe keyframe, StoredKeyframe& stored, DetectionResult& result) {
+  const double keyframe_stamp = keyframe.stamp;
   if (held_.size() >= static_cast<std::size_t>(config_.memory_fallback_keyframes)) {
     ++dropped_keyframes_;
     if (!fallback_full_logged_) {
@@ -578,7 +579,7 @@ void LoopDetector::holdOrDrop(Keyframe keyframe, StoredKeyframe& stored, Detecti
   }
   addToIndex(stored);
   hold(std::move(keyframe));
-  keyframes_.push_back(std::move(stored));
+  keep(std::move(stored), keyframe_stamp);
   result.inserted = true;
 }
 
@@ -592,6 +593,10 @@ uint32_t LoopDetector::startSession() {
   }
   session_ = store_ ? store_->startSession() : session_ + 1;
   session_start_ = keyframes_.size();
+  recent_.clear();
+  session_scans_ = 0;
+  travelled_ = 0.0;
+  last_position_.reset();
   return session_;
 }
 
@@ -605,15 +610,90 @@ DetectorStatus LoopDetector::status() const {
   s.dropped_keyframes = dropped_keyframes_;
   s.persist_failures = persist_failures_;
   s.last_persist_error = last_persist_error_;
+  s.scans = scans_;
+  s.non_keyframes = non_keyframes_;
+  s.keyframes_promoted = promoted_;
+  s.closures_handed_on = handed_on_;
+  s.closures_suppressed = suppressed_;
   return s;
 }
 
-std::vector<LoopCandidate> LoopDetector::retrieve(const Features& features, const BevFeatures& bev,
-                                                  uint64_t query_id) {
-  // Candidates: every earlier session, and the current one up to the exclusion window.
+bool LoopDetector::isKeyframe(double stamp, const std::optional<Eigen::Isometry3d>& pose) const {
+  const KeyframeConfig& policy = config_.keyframe;
+  if (policy.everyScan() || keyframes_.size() <= session_start_) return true;
+  const StoredKeyframe& last = keyframes_.back();
+  if (stamp < last.stamp) return true;  // a bag played again, a clock reset
+  if (pose) {
+    if (!last.pose) return true;
+    if (policy.min_distance <= 0.0 && policy.min_rotation_deg <= 0.0) return true;
+    const Eigen::Isometry3d motion = last.pose->inverse() * *pose;
+    const double distance = motion.translation().norm();
+    const double rotation_deg =
+        Eigen::AngleAxisd(motion.linear()).angle() * 180.0 / 3.14159265358979323846;
+    return (policy.min_distance > 0.0 && distance >= policy.min_distance) ||
+           (policy.min_rotation_deg > 0.0 && rotation_deg >= policy.min_rotation_deg);
+  }
+  return policy.max_interval <= 0.0 || stamp - last.stamp >= policy.max_interval;
+}
+
+uint64_t LoopDetector::candidateEnd(double stamp) const {
+  // Candidates: every earlier session, and the current one up to the exclusion window: its
+  // keyframes at most exclusion_window scans, exclusion_seconds or exclusion_distance metres
+  // back are left out (a suffix of the session's keyframes, as all three grow with the id).
   const uint64_t window = static_cast<uint64_t>(config_.exclusion_window);
-  const uint64_t recent_start = query_id > window ? query_id - window : 0;
-  const uint64_t end = std::min<uint64_t>(index_->images, std::max(session_start_, recent_start));
+  uint64_t end = keyframes_.size();
+  while (end > session_start_) {
+    const Recent& k = recent_[end - 1 - session_start_];
+    // This scan is number session_scans_ - 1 of the session.
+    const bool excluded =
+        k.scan + window + 1 >= session_scans_ ||
+        (config_.exclusion_seconds > 0.0 && stamp - k.stamp < config_.exclusion_seconds) ||
+        (config_.exclusion_distance > 0.0 && travelled_ - k.travelled < config_.exclusion_distance);
+    if (!excluded) break;
+    --end;
+  }
+  return std::min<uint64_t>(index_->images, end);
+}
+
+bool LoopDetector::handOn(std::vector<LoopClosure>& closures,
+                          const std::optional<Eigen::Isometry3d>& pose,
+                          std::size_t& suppressed) const {
+  if (!pose || keyframes_.size() <= session_start_) return false;
+  const StoredKeyframe& anchor = keyframes_.back();
+  if (!anchor.pose) return false;
+  // A closure to the last keyframe itself says what the odometry says already (a robot that
+  // stands still): it is left out.
+  const auto to_anchor =
+      std::remove_if(closures.begin(), closures.end(),
+                     [&](const LoopClosure& c) { return c.match_id == anchor.id; });
+  suppressed += static_cast<std::size_t>(closures.end() - to_anchor);
+  closures.erase(to_anchor, closures.end());
+  // p_match = T_mq p_query and p_query = T_qa p_anchor, so T_ma = T_mq T_qa. A perturbation on
+  // the left of T_mq, (Exp(dθ) R, t + dt), gives T_ma's translation t_ma + dt + dθ x v with
+  // v = R t_qa: its covariance is J Σ Jᵀ with J = [I, -[v]x; 0, I].
+  const Eigen::Isometry3d query_T_anchor = pose->inverse() * *anchor.pose;
+  for (LoopClosure& c : closures) {
+    c.query_id = anchor.id;
+    c.query_session = anchor.session;
+    c.query_stamp = anchor.stamp;
+    c.handed_on = true;
+    if (!c.verified) continue;  // the transform is unknown either way
+    const Eigen::Vector3d v = c.transform.linear() * query_T_anchor.translation();
+    Eigen::Matrix<double, 6, 6> j = Eigen::Matrix<double, 6, 6>::Identity();
+    j.block<3, 3>(0, 3) << 0.0, v.z(), -v.y(), -v.z(), 0.0, v.x(), v.y(), -v.x(), 0.0;
+    c.covariance = j * c.covariance * j.transpose();
+    c.transform = c.transform * query_T_anchor;
+  }
+  return true;
+}
+
+void LoopDetector::keep(StoredKeyframe stored, double stamp) {
+  keyframes_.push_back(std::move(stored));
+  recent_.push_back({session_scans_ - 1, stamp, travelled_, 0});
+}
+
+std::vector<LoopCandidate> LoopDetector::retrieve(const Features& features, const BevFeatures& bev,
+                                                  uint64_t end) {
   std::vector<LoopCandidate> candidates;
   if (end == 0) return candidates;
   const auto k = static_cast<std::size_t>(config_.top_k);
@@ -1023,18 +1103,54 @@ DetectionResult LoopDetector::processWithCloud(Features features, BevFeatures be
   result.keypoints = result.features.size();
   result.keyframe_id = keyframes_.size();
   result.session = session_;
+  ++scans_;
+  ++session_scans_;
+  if (pose) {
+    if (last_position_) travelled_ += (pose->translation() - *last_position_).norm();
+    last_position_ = pose->translation();
+  }
+  result.keyframe = config_.read_only || isKeyframe(stamp, pose);
+  if (!result.keyframe) ++non_keyframes_;
+  result.queried = result.keyframe || config_.keyframe.query_all;
 
   auto t = Clock::now();
-  result.candidates = retrieve(result.features, result.bev, result.keyframe_id);
+  if (result.queried) {
+    result.candidates = retrieve(result.features, result.bev, candidateEnd(stamp));
+  }
   result.timings.query_ms = msSince(t);
 
   t = Clock::now();
   verifyCandidates(result.features, cloud, result);
-  for (LoopClosure& lc : result.loop_closures) lc.query_stamp = stamp;
+  for (LoopClosure& lc : result.loop_closures) {
+    lc.query_stamp = stamp;
+    lc.scan_stamp = stamp;
+  }
+  if (!result.keyframe && !result.loop_closures.empty()) {
+    // The closure belongs to a pose-graph node: the last keyframe's when the motion to it is
+    // known, else this scan's, kept as a keyframe.
+    if (handOn(result.loop_closures, pose, result.closures_suppressed)) {
+      // At most keyframe.max_closures per keyframe: the scans between two keyframes would
+      // otherwise hand on one measurement of one place several times.
+      Recent& anchor = recent_.back();
+      const auto limit = static_cast<std::size_t>(config_.keyframe.max_closures);
+      if (limit > 0) {
+        const std::size_t room = anchor.closures >= limit ? 0 : limit - anchor.closures;
+        if (result.loop_closures.size() > room) {
+          result.closures_suppressed += result.loop_closures.size() - room;
+          result.loop_closures.resize(room);
+        }
+      }
+      anchor.closures += result.loop_closures.size();
+      handed_on_ += result.loop_closures.size();
+    } else {
+      result.promoted = true;
+      ++promoted_;
+    }
+  }
   result.timings.verification_ms = msSince(t);
 
   t = Clock::now();
-  if (!config_.read_only) {
+  if (!config_.read_only && (result.keyframe || result.promoted)) {
     StoredKeyframe stored =
         toStoredKeyframe(result.keyframe_id, session_, stamp, pose, result.features);
     stored.cloud = std::move(cloud);
@@ -1056,7 +1172,7 @@ DetectionResult LoopDetector::processWithCloud(Features features, BevFeatures be
         // fails, indexed and held.
         result.persisted = persist(k, stamp, &stored);
         if (!result.persisted) hold(std::move(k));
-        keyframes_.push_back(std::move(stored));
+        keep(std::move(stored), stamp);
         result.inserted = true;
       } else {
         holdOrDrop(std::move(k), stored, result);
@@ -1068,10 +1184,12 @@ DetectionResult LoopDetector::processWithCloud(Features features, BevFeatures be
       }
     } else {
       addToIndex(stored);
-      keyframes_.push_back(std::move(stored));
+      keep(std::move(stored), stamp);
       result.inserted = true;
     }
   }
+  if (result.inserted) recent_.back().closures = result.loop_closures.size();
+  suppressed_ += result.closures_suppressed;
   result.unpersisted_keyframes = held_.size();
   result.timings.insertion_ms = msSince(t);
   result.timings.total_ms = result.timings.extraction_ms + result.timings.query_ms +

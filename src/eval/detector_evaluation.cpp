@@ -201,14 +201,16 @@ DetectorEvaluation::DetectorEvaluation(const ProjectionConfig& projection,
 
 DetectorEvaluation::~DetectorEvaluation() = default;
 
-void DetectorEvaluation::process(const PointView& scan, double stamp) {
+void DetectorEvaluation::process(const PointView& scan, double stamp,
+                                 const std::optional<Eigen::Isometry3d>& pose) {
   const auto start = std::chrono::steady_clock::now();
   const Panorama panorama = PanoramaBuilder(projection_).build(scan);
-  processPanorama(panorama, stamp, millisecondsSince(start));
+  processPanorama(panorama, stamp, millisecondsSince(start), pose);
 }
 
 void DetectorEvaluation::processPanorama(const Panorama& panorama, double stamp,
-                                         double projection_ms) {
+                                         double projection_ms,
+                                         const std::optional<Eigen::Isometry3d>& pose) {
   const std::size_t index = stamps_.size();
   // Features extracted once for every group of entries that share them.
   std::vector<std::optional<Features>> shared(detectors_.size());
@@ -243,13 +245,13 @@ void DetectorEvaluation::processPanorama(const Panorama& panorama, double stamp,
         bev = copyOf(cached->second.first);
         bev_ms = cached->second.second;
       }
-      r = detectors_[k]->processFeatures(copyOf(*shared[source]), std::move(bev), stamp);
+      r = detectors_[k]->processFeatures(copyOf(*shared[source]), std::move(bev), stamp, pose);
       r.timings.extraction_ms = shared_ms[source] + bev_ms;
       r.timings.total_ms += shared_ms[source] + bev_ms;
     } else {
-      r = detectors_[k]->processPanorama(deepCopy(panorama), stamp);
+      r = detectors_[k]->processPanorama(deepCopy(panorama), stamp, pose);
     }
-    ids_[k][r.keyframe_id] = index;
+    if (r.inserted) ids_[k][r.keyframe_id] = index;
     QueryOutcome o;
     o.query = index;
     o.stamp = stamp;
@@ -288,7 +290,8 @@ void DetectorEvaluation::processPanorama(const Panorama& panorama, double stamp,
     if (entries_[k].detector.verification) {
       for (LoopClosure& c : r.loop_closures) {
         const std::size_t match = scanOf(c.match_id);
-        o.closures.push_back({match, std::move(c)});
+        const std::size_t query = scanOf(c.query_id);
+        o.closures.push_back({match, query, std::move(c)});
       }
     }
     outcomes_[k].push_back(o);

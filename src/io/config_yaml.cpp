@@ -418,6 +418,15 @@ DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::str
       d.vocabulary_path = resolvePath(d.vocabulary_path, base_dir);
       in.read("bow_normalise", d.bow_normalise);
       in.read("exclusion_window", d.exclusion_window);
+      in.read("exclusion_seconds", d.exclusion_seconds);
+      in.read("exclusion_distance", d.exclusion_distance);
+      in.section("keyframe", [&](Section& n) {
+        n.read("min_distance", d.keyframe.min_distance);
+        n.read("min_rotation_deg", d.keyframe.min_rotation_deg);
+        n.read("max_interval", d.keyframe.max_interval);
+        n.read("query_all", d.keyframe.query_all);
+        n.read("max_closures", d.keyframe.max_closures);
+      });
       in.read("top_k", d.top_k);
       in.read("max_closures_per_scan", d.max_closures_per_scan);
       in.read("min_score", d.min_score);

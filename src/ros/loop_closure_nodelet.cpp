@@ -471,9 +471,10 @@ void LoopClosureNodelet::Impl::processScan(const QueuedScan& scan) {
     MarkerKeyframe& k = marker_keyframes_[result.keyframe_id];
     k.session = result.session;
     if (pose) k.position = pose->translation();
-    for (const LoopClosure& c : result.loop_closures)
-      loop_edges_.emplace_back(c.query_id, c.match_id);
   }
+  // Between keyframes: a closure of a scan that is not one is handed on to the last keyframe.
+  for (const LoopClosure& c : result.loop_closures)
+    loop_edges_.emplace_back(c.query_id, c.match_id);
 
   const double latency_ms = msSince(scan.arrival);
   // Stamped with the keyframe's time, the start of the sweep (the cloud's stamp for ouster_ros,
@@ -644,6 +645,10 @@ bool LoopClosureNodelet::Impl::onStatus(intensity_loop_closure::GetStatus::Reque
   res.snapshot_keyframes = detector_status_.snapshot_keyframes;
   res.unpersisted_keyframes = detector_status_.unpersisted_keyframes;
   res.dropped_keyframes = detector_status_.dropped_keyframes;
+  res.non_keyframes = detector_status_.non_keyframes;
+  res.keyframes_promoted = detector_status_.keyframes_promoted;
+  res.closures_handed_on = detector_status_.closures_handed_on;
+  res.closures_suppressed = detector_status_.closures_suppressed;
   res.persist_failures = detector_status_.persist_failures;
   res.last_persist_error = detector_status_.last_persist_error;
   res.timing_samples = static_cast<uint32_t>(timings_.front().size());

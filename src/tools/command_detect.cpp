@@ -24,6 +24,7 @@
 #include "intensity_loop_closure/eval/ground_truth.h"
 #include "intensity_loop_closure/io/config_yaml.h"
 #include "intensity_loop_closure/sim/sim_output.h"
+#include "keyframe_options.h"
 #include "local_map_run.h"
 
 namespace ilc {
@@ -43,6 +44,7 @@ struct DetectOptions {
   double stamp_tolerance = 0.05;
   double rate = 10.0;  ///< Hz, for inputs without stamps (KITTI .bin, PCD)
   int exclusion_window = -1;
+  KeyframeOptions keyframes;
   std::size_t max_scans = 0;
   std::string out;
   bool json = false;
@@ -122,6 +124,7 @@ void runDetect(DetectOptions o) {
     throw std::invalid_argument("--read-only needs --database (a database to localise against)");
   }
   if (o.exclusion_window >= 0) config.exclusion_window = o.exclusion_window;
+  applyKeyframeOptions(o.keyframes, config);
   if (o.no_deskew) config.deskew.enabled = false;
   std::filesystem::create_directories(o.out);
 
@@ -249,6 +252,15 @@ void runDetect(DetectOptions o) {
   j["scans"] = scans;
   j["rejected"] = rejected;
   j["keyframes_kept"] = kept;
+  j["keyframe_policy"] = {{"min_distance_m", config.keyframe.min_distance},
+                          {"min_rotation_deg", config.keyframe.min_rotation_deg},
+                          {"max_interval_s", config.keyframe.max_interval},
+                          {"query_all", config.keyframe.query_all},
+                          {"max_closures", config.keyframe.max_closures},
+                          {"non_keyframes", status.non_keyframes},
+                          {"promoted", status.keyframes_promoted},
+                          {"closures_handed_on", status.closures_handed_on},
+                          {"closures_suppressed", status.closures_suppressed}};
   j["scans_with_closure"] = with_closure;
   j["closures"] = closures.size();
   j["stamps"] = stamps_synthetic ? "from --rate (the input has none)" : "the input's";
@@ -357,8 +369,9 @@ void addDetectCommand(CLI::App& app) {
       ->default_val(10.0)
       ->check(CLI::PositiveNumber);
   cmd->add_option("--exclusion-window", o->exclusion_window,
-                  "Keyframes of the recent past that are no loop (default: the configuration's)")
+                  "Scans of the recent past that are no loop (default: the configuration's)")
       ->check(CLI::NonNegativeNumber);
+  addKeyframeOptions(cmd, o->keyframes);
   cmd->add_option("--max-scans", o->max_scans, "Process at most this many scans (0 = all)")
       ->default_val(0);
   cmd->add_option("--out,-o", o->out, "Output folder")->required();

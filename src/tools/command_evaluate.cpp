@@ -33,6 +33,7 @@
 #include "intensity_loop_closure/image/panorama_builder.h"
 #include "intensity_loop_closure/io/config_yaml.h"
 #include "intensity_loop_closure/sim/sim_output.h"
+#include "keyframe_options.h"
 #include "local_map_run.h"
 
 namespace ilc {
@@ -64,7 +65,8 @@ struct EvaluateOptions {
   std::size_t voc_max_descriptors = 0;
   double gt_distance = 5.0;
   RevisitCategoryConfig categories;
-  int exclusion_window = -1;  ///< -1 = the configuration's
+  int exclusion_window = -1;
+  KeyframeOptions keyframes;  ///< -1 = the configuration's
   std::size_t max_scans = 0;
   std::string database;
   std::string model;
@@ -215,13 +217,13 @@ struct JudgedClosures {
   std::size_t without_ground_truth = 0;
 };
 
-/// The pose error of closure @p c of scan @p query against P_match^-1 P_query; nullopt when
-/// either scan has no ground-truth pose.
+/// The pose error of closure @p c against P_match^-1 P_query (its query keyframe's pose: the
+/// scan's own, or the keyframe's it was handed on to); nullopt when either has no ground-truth
+/// pose.
 std::optional<ClosurePoseError> judgeClosure(
-    std::size_t query, const AcceptedClosure& c,
-    const std::vector<std::optional<Eigen::Isometry3d>>& poses) {
-  if (!poses.at(query) || !poses.at(c.match)) return std::nullopt;
-  const Eigen::Isometry3d truth = poses[c.match]->inverse() * *poses[query];
+    const AcceptedClosure& c, const std::vector<std::optional<Eigen::Isometry3d>>& poses) {
+  if (!poses.at(c.query) || !poses.at(c.match)) return std::nullopt;
+  const Eigen::Isometry3d truth = poses[c.match]->inverse() * *poses[c.query];
   return closurePoseError(c.closure.transform, truth, c.closure.covariance);
 }
 
@@ -230,7 +232,7 @@ JudgedClosures judgeClosures(const std::vector<QueryOutcome>& outcomes,
   JudgedClosures j;
   for (const QueryOutcome& o : outcomes) {
     for (const AcceptedClosure& c : o.closures) {
-      const std::optional<ClosurePoseError> e = judgeClosure(o.query, c, poses);
+      const std::optional<ClosurePoseError> e = judgeClosure(c, poses);
       if (!e) {
         ++j.without_ground_truth;
         continue;
@@ -270,7 +272,7 @@ nlohmann::json optimiseTrajectory(const std::vector<QueryOutcome>& outcomes,
   std::size_t closures = 0;
   for (const QueryOutcome& q : outcomes) {
     for (const AcceptedClosure& c : q.closures) {
-      graph.addLoopEdge(c.match, q.query, c.closure.transform, c.closure.covariance);
+      graph.addLoopEdge(c.match, c.query, c.closure.transform, c.closure.covariance);
       typical += c.closure.covariance;
       ++closures;
     }
@@ -340,6 +342,7 @@ void runEvaluate(const EvaluateOptions& o) {
   }
   LoopDetectorConfig base = settings.detector;
   if (o.exclusion_window >= 0) base.exclusion_window = o.exclusion_window;
+  applyKeyframeOptions(o.keyframes, base);
   std::string model = o.model;
   if (model.empty() && !base.features.learned.model_path.empty())
     model = base.features.learned.model_path;
@@ -492,7 +495,7 @@ void runEvaluate(const EvaluateOptions& o) {
   DeskewedScan deskewed;
   // Sparse sensors: each keyframe's panorama from the last scans, registered by the odometry.
   LocalMapRun local_map(localMapChoice(preset.local_map, o.local_map), preset.projection);
-  PoseAssociation local_map_poses;
+  PoseAssociation odometry_poses;
   std::vector<double> stamps;
   forEachScan(o.input, o.topic, &preset, n_train, n_eval, [&](LoadedScan& scan, std::size_t i) {
     double stamp = scan.stamp;
@@ -520,14 +523,15 @@ void runEvaluate(const EvaluateOptions& o) {
     }
     ++deskew_outcomes[toString(deskewed.outcome)];
     const double keyframe_stamp = stamp + deskewed.reference_offset;
+    // The odometry pose: for the local map, the keyframe policy and the exclusion by distance.
+    std::optional<Eigen::Isometry3d> pose;
+    if (!odometry_track.empty())
+      pose = associatePose(odometry_track, keyframe_stamp, o.stamp_tolerance, odometry_poses);
     if (local_map.enabled()) {
-      std::optional<Eigen::Isometry3d> pose;
-      if (!odometry_track.empty())
-        pose = associatePose(odometry_track, keyframe_stamp, o.stamp_tolerance, local_map_poses);
       const double ms = local_map.add(deskewed.view, keyframe_stamp, pose);
-      evaluation.processPanorama(local_map.panorama(), keyframe_stamp, ms);
+      evaluation.processPanorama(local_map.panorama(), keyframe_stamp, ms, pose);
     } else {
-      evaluation.process(deskewed.view, keyframe_stamp);
+      evaluation.process(deskewed.view, keyframe_stamp, pose);
     }
     progress.update(static_cast<double>(evaluation.scans()) / static_cast<double>(n_eval),
                     std::to_string(evaluation.scans()) + "/" + std::to_string(n_eval) + " scans");
@@ -653,6 +657,40 @@ void runEvaluate(const EvaluateOptions& o) {
     c["index"] = toString(e.detector.index);
     c["vocabulary"] = e.detector.vocabulary_path;
     c["exclusion_window"] = e.detector.exclusion_window;
+    {
+      // What the keyframe policy kept: keyframes and their memory against the scans.
+      const LoopDetector& d = evaluation.detector(row.entry);
+      const DetectorStatus st = d.status();
+      std::size_t bytes = 0;
+      for (std::size_t id = 0; id < d.size(); ++id) {
+        const StoredKeyframe& k = d.keyframe(id);
+        bytes += k.descriptors.total() * k.descriptors.elemSize() +
+                 (k.points.size() + k.cloud.size()) * sizeof(cv::Point3f) +
+                 k.pixels.size() * sizeof(cv::Point2f) +
+                 k.bev.descriptors.total() * k.bev.descriptors.elemSize();
+      }
+      const KeyframeConfig& kc = e.detector.keyframe;
+      c["keyframes"] = {
+          {"policy",
+           {{"min_distance_m", kc.min_distance},
+            {"min_rotation_deg", kc.min_rotation_deg},
+            {"max_interval_s", kc.max_interval},
+            {"query_all", kc.query_all},
+            {"max_closures", kc.max_closures}}},
+          {"exclusion_seconds", e.detector.exclusion_seconds},
+          {"exclusion_distance_m", e.detector.exclusion_distance},
+          {"pose_source", o.odometry.empty() ? "none" : "odometry"},
+          {"scans", st.scans},
+          {"keyframes", d.size()},
+          {"fraction",
+           st.scans > 0 ? static_cast<double>(d.size()) / static_cast<double>(st.scans) : 0.0},
+          {"non_keyframes", st.non_keyframes},
+          {"promoted", st.keyframes_promoted},
+          {"closures_handed_on", st.closures_handed_on},
+          {"closures_suppressed", st.closures_suppressed},
+          {"index_entries", st.index_entries},
+          {"feature_bytes", bytes}};
+    }
     // Entries with the same feature settings share one extraction (and report its time).
     c["features_from"] = evaluation.entry(evaluation.featureSource(row.entry)).name;
     if (row.protocol == Protocol::kRetrieval && e.detector.verification)
@@ -787,7 +825,7 @@ void runEvaluate(const EvaluateOptions& o) {
         const bool verified = rows[r].protocol == Protocol::kVerified;
         const std::optional<ClosurePoseError> pe =
             verified && !out[i].closures.empty()
-                ? judgeClosure(i, out[i].closures[0], association.poses)
+                ? judgeClosure(out[i].closures[0], association.poses)
                 : std::nullopt;
         q << ',' << (verified ? out[i].closures.size() : 0) << ',';
         if (pe) {
@@ -818,7 +856,7 @@ void runEvaluate(const EvaluateOptions& o) {
             << toString(revisits[q.query].category) << ','
             << (isTrueLoop(positions, q.query, c.match, truth) ? 1 : 0) << ',' << c.closure.inliers
             << ',' << c.closure.score << ',';
-          if (const auto pe = judgeClosure(q.query, c, association.poses)) {
+          if (const auto pe = judgeClosure(c, association.poses)) {
             f << pe->translation_m << ',' << pe->rotation_deg << ',' << pe->nees;
           } else {
             f << ",,";
@@ -1007,6 +1045,7 @@ void addEvaluateCommand(CLI::App& app) {
   cmd->add_option("--exclusion-window", o->exclusion_window,
                   "Scans of the recent past that are no loop (default: the configuration's, 120)")
       ->check(CLI::NonNegativeNumber);
+  addKeyframeOptions(cmd, o->keyframes);
   cmd->add_option("--max-scans", o->max_scans, "Evaluate at most this many scans (0 = all)")
       ->default_val(0);
   cmd->add_option("--database", o->database,

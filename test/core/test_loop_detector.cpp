@@ -31,27 +31,10 @@
 namespace ilc {
 namespace {
 
+using test::poseXYYaw;
+using test::seenFrom;
+
 std::string tempDir() { return test::makeTempDir("ilc_detector"); }
-
-Eigen::Isometry3d poseXYYaw(double x, double y, double yaw_deg) {
-  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.translate(Eigen::Vector3d(x, y, 0.0));
-  t.rotate(Eigen::AngleAxisd(yaw_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()));
-  return t;
-}
-
-/// The scan as seen by a sensor at @p pose in the original sensor's frame.
-PointBuffer seenFrom(const PointBuffer& scan, const Eigen::Isometry3d& pose) {
-  PointBuffer out = scan;
-  const Eigen::Isometry3d inv = pose.inverse();
-  for (std::size_t i = 0; i < scan.size(); ++i) {
-    const Eigen::Vector3d p = inv * Eigen::Vector3d(scan.x[i], scan.y[i], scan.z[i]);
-    out.x[i] = static_cast<float>(p.x());
-    out.y[i] = static_cast<float>(p.y());
-    out.z[i] = static_cast<float>(p.z());
-  }
-  return out;
-}
 
 double translationError(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
   return (a.translation() - b.translation()).norm();

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -70,9 +71,12 @@ class DetectCli : public ::testing::Test {
     sim_ = tempDir("sim");
     const CommandResult s = ilc::test::runIlc("simulate --route short --seed 1 -q --out " + sim_);
     ASSERT_EQ(s.status, 0) << s.out;
+    // Every scan a keyframe (the paper's protocol: each query scan is a node of the graph);
+    // the keyframe policy is tested below.
     memory_ = tempDir("memory");
-    const CommandResult r = ilc::test::runIlc("detect " + sim_ + "/sequence.bag --odometry " +
-                                              sim_ + "/odometry_tum.txt -q --out " + memory_);
+    const CommandResult r =
+        ilc::test::runIlc("detect " + sim_ + "/sequence.bag --odometry " + sim_ +
+                          "/odometry_tum.txt --every-scan -q --out " + memory_);
     ASSERT_EQ(r.status, 0) << r.out;
     std::cout << r.out;
   }
@@ -122,6 +126,81 @@ TEST_F(DetectCli, ClosuresAndTheBackendsTrajectory) {
   EXPECT_LE(after, before / 2.0);
 }
 
+/// Vertex ids and loop-edge (match, query) pairs of a g2o file written by `ilc detect`; the
+/// odometry edges join consecutive vertices.
+struct G2oGraph {
+  std::set<uint64_t> vertices;
+  std::vector<std::pair<uint64_t, uint64_t>> loops;
+};
+
+G2oGraph readG2o(const std::string& path) {
+  G2oGraph g;
+  std::ifstream in(path);
+  std::string line;
+  std::vector<std::pair<uint64_t, uint64_t>> edges;
+  while (std::getline(in, line)) {
+    std::istringstream fields(line);
+    std::string tag;
+    fields >> tag;
+    uint64_t a = 0, b = 0;
+    if (tag == "VERTEX_SE3:QUAT" && fields >> a) g.vertices.insert(a);
+    if (tag == "EDGE_SE3:QUAT" && fields >> a >> b) edges.emplace_back(a, b);
+  }
+  // Odometry edges join a vertex to the next one; the rest are closures.
+  std::vector<uint64_t> order(g.vertices.begin(), g.vertices.end());
+  std::set<std::pair<uint64_t, uint64_t>> consecutive;
+  for (std::size_t i = 1; i < order.size(); ++i) consecutive.emplace(order[i - 1], order[i]);
+  for (const auto& e : edges) {
+    if (consecutive.erase(e) == 0) g.loops.push_back(e);
+  }
+  return g;
+}
+
+TEST_F(DetectCli, TheKeyframePolicyBoundsKeyframesAndClosures) {
+  // The package's configuration: a keyframe when the odometry says the sensor moved 3 m, every
+  // scan queried, one closure per keyframe.
+  const std::string out = tempDir("policy");
+  const CommandResult r = ilc::test::runIlc("detect " + sim_ + "/sequence.bag --odometry " + sim_ +
+                                            "/odometry_tum.txt -q --out " + out);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const nlohmann::json j = readJson(out + "/summary.json");
+  const nlohmann::json every = readJson(memory_ + "/summary.json");
+  EXPECT_EQ(j["scans"], 589);
+  const auto kept = j["keyframes_kept"].get<std::size_t>();
+  const nlohmann::json& k = j["keyframe_policy"];
+  EXPECT_EQ(k["min_distance_m"].get<double>(), 3.0);
+  // The goal: keyframes at most a third of the scans (at about 0.8 m per scan, a
+  // keyframe every 3 m keeps about a quarter), at most one closure per keyframe, and the
+  // queries that are not keyframes still answered.
+  EXPECT_LE(kept, 589U / 3);
+  EXPECT_EQ(k["non_keyframes"].get<std::size_t>() + kept - k["promoted"].get<std::size_t>(), 589U);
+  EXPECT_EQ(k["promoted"], 0);  // every scan has a pose
+  const auto closures = j["closures"].get<std::size_t>();
+  EXPECT_LE(closures, kept);
+  ASSERT_GT(closures, 0U);
+  // Every closure joins two keyframes: both ends are vertices of the graph.
+  const G2oGraph g = readG2o(out + "/graph.g2o");
+  EXPECT_EQ(g.vertices.size(), kept);
+  EXPECT_EQ(g.loops.size(), closures);
+  for (const auto& [match, query] : g.loops) {
+    EXPECT_TRUE(g.vertices.count(match)) << match;
+    EXPECT_TRUE(g.vertices.count(query)) << query;
+  }
+  // The closures a backend gets still correct the map (at most half the odometry's error, the
+  // bound of the every-scan run above).
+  const std::vector<ilc::StampedPose> truth =
+      ilc::readGroundTruth(sim_ + "/ground_truth_tum.txt", ilc::PoseFormat::kTum);
+  const double before = ate(out + "/keyframes_tum.txt", truth);
+  const double after = ate(out + "/optimised_tum.txt", truth);
+  std::printf(
+      "[ measured ] keyframe policy: %zu of 589 scans kept (every scan: %zu closures), %zu "
+      "closures, %zu handed on to the last keyframe, ATE odometry %.3f m -> optimised %.3f m\n",
+      kept, every["closures"].get<std::size_t>(), closures,
+      k["closures_handed_on"].get<std::size_t>(), before, after);
+  EXPECT_LE(after, before / 2.0);
+  std::filesystem::remove_all(out);
+}
+
 TEST_F(DetectCli, AFullDiskDoesNotSwitchLoopClosureOff) {
   ASSERT_EQ(ilc::test::runCommand("command -v prlimit").status, 0) << "prlimit (util-linux)";
   // 589 keyframes take about 12 MB; a 3 MB limit fills the disk after about a hundred, before
@@ -130,7 +209,7 @@ TEST_F(DetectCli, AFullDiskDoesNotSwitchLoopClosureOff) {
   const CommandResult r = ilc::test::runCommand(
       "sh -c \"trap '' XFSZ; exec prlimit --fsize=3000000 -- \\\"\\$@\\\"\" sh " +
       std::string(ILC_BINARY) + " detect " + sim_ + "/sequence.bag --odometry " + sim_ +
-      "/odometry_tum.txt --database " + db + " -q --out " + out);
+      "/odometry_tum.txt --every-scan --database " + db + " -q --out " + out);
   ASSERT_EQ(r.status, 0) << r.out;
   const nlohmann::json j = readJson(out + "/summary.json");
   const nlohmann::json& d = j["database"];

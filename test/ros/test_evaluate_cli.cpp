@@ -143,21 +143,27 @@ void expectTrustworthyClosures(const nlohmann::json& verified, const std::string
 /// every scan to the start of its sweep (the time of its stamp and of the ground truth) and
 /// feeds the reference backend; the summary.
 nlohmann::json simulateAndEvaluateWithBackend(const std::string& sim_args, const std::string& sim,
-                                              const std::string& out) {
-  const Result s = run("simulate " + sim_args + " -q --out " + sim);
-  EXPECT_EQ(s.status, 0) << s.out;
-  const Result r = run("evaluate " + sim + "/sequence.bag --ground-truth " + sim +
-                       "/ground_truth_tum.txt --odometry " + sim +
-                       "/odometry_tum.txt --stamp-tolerance 0.1 -q --out " + out);
+                                              const std::string& out,
+                                              const std::string& evaluate_args = "") {
+  if (!sim_args.empty() || !std::filesystem::exists(sim + "/sequence.bag")) {
+    const Result s = run("simulate " + sim_args + " -q --out " + sim);
+    EXPECT_EQ(s.status, 0) << s.out;
+  }
+  const Result r =
+      run("evaluate " + sim + "/sequence.bag --ground-truth " + sim +
+          "/ground_truth_tum.txt --odometry " + sim +
+          "/odometry_tum.txt --stamp-tolerance 0.1 -q --out " + out + " " + evaluate_args);
   EXPECT_EQ(r.status, 0) << r.out;
   std::cout << r.out;
   return readJson(out + "/summary.json");
 }
 
 TEST(EvaluateCli, ClosuresAreJudgedByTheirPoseAndTheBackendCorrectsTheOdometry) {
-  // The short drive again.
+  // The short drive again, every scan a keyframe (the trust goals' protocol; the keyframe
+  // policy is judged on the default drive below).
   const std::string sim = tempDir("trust_sim"), out = tempDir("trust_out");
-  const nlohmann::json j = simulateAndEvaluateWithBackend("--route short --seed 1", sim, out);
+  const nlohmann::json j =
+      simulateAndEvaluateWithBackend("--route short --seed 1", sim, out, "--every-scan");
   // Every keyframe at its cloud's stamp, where the file has its pose; every scan deskewed (the
   // last with the odometry's velocity before it).
   EXPECT_EQ(j["ground_truth"]["exact"], 589);
@@ -180,10 +186,12 @@ TEST(EvaluateCli, ClosuresAreJudgedByTheirPoseAndTheBackendCorrectsTheOdometry) 
 }
 
 /// The trust issue's goals on the default drive (town, seed 1): as above, and the trajectory
-/// error after optimisation at most a fifth of the odometry's.
+/// error after optimisation at most a fifth of the odometry's. Those goals were set with every
+/// scan a keyframe (the paper's protocol); the keyframe policy's own goals follow.
 TEST(EvaluateCli, DefaultDriveMeetsTheTrustGoals) {
-  const std::string sim = tempDir("town_sim"), out = tempDir("town_out");
-  const nlohmann::json j = simulateAndEvaluateWithBackend("", sim, out);
+  const std::string sim = tempDir("town_sim"), out = tempDir("town_out"),
+                    policy_out = tempDir("town_policy");
+  const nlohmann::json j = simulateAndEvaluateWithBackend("--seed 1", sim, out, "--every-scan");
   const nlohmann::json& verified = row(j, kDefault, true);
   // Measured: 427 accepted, 0 wrong, 1 beyond 0.5 m / 2 deg, NEES 3.6, 1.120 -> 0.152 m. On
   // the drive the floors were chosen on, NEES at least 3 (variances at most twice too large).
@@ -216,8 +224,35 @@ TEST(EvaluateCli, DefaultDriveMeetsTheTrustGoals) {
     EXPECT_GE(verified["categories"][k]["recall_at_max_f1"].get<double>(), 0.75) << k;
   }
   EXPECT_GE(verified["categories"]["same_lane_same_direction"]["found_at_max_f1"].get<int>(), 134);
-  std::filesystem::remove_all(sim);
-  std::filesystem::remove_all(out);
+  EXPECT_EQ(verified["keyframes"]["keyframes"], j["scans_evaluated"]);
+
+  // The package's keyframe policy (a keyframe every 3 m by the odometry, one closure per
+  // keyframe) on the same drive. The goals: keyframes at most a third of the scans
+  // (measured 355 of 1558), at most one closure per scan (94), the verified max F1 within 0.02
+  // of every scan's (0.922 against 0.934); and still no wrong closure, with a trajectory error
+  // after the backend at most a fifth of the odometry's (0.147 against 1.120 m).
+  const nlohmann::json p = simulateAndEvaluateWithBackend("", sim, policy_out);
+  const nlohmann::json& pv = row(p, kDefault, true);
+  const nlohmann::json& k = pv["keyframes"];
+  EXPECT_EQ(k["scans"], p["scans_evaluated"]);
+  EXPECT_GT(k["non_keyframes"].get<double>(), 0.0);
+  EXPECT_LE(k["keyframes"].get<double>(), p["scans_evaluated"].get<double>() / 3.0);
+  EXPECT_LT(k["feature_bytes"].get<double>(),
+            verified["keyframes"]["feature_bytes"].get<double>() / 3.0);
+  EXPECT_LE(pv["closure_pose_error"]["accepted"].get<double>(), p["scans_evaluated"].get<double>());
+  EXPECT_GE(pv["max_f1"].get<double>(), verified["max_f1"].get<double>() - 0.02);
+  EXPECT_EQ(pv["closure_pose_error"]["wrong_2m_10deg"].get<int>(), 0);
+  const nlohmann::json& pt = pv["trajectory"];
+  EXPECT_LE(pt["ate_optimised_m"].get<double>(), pt["ate_odometry_m"].get<double>() / 5.0);
+  std::printf(
+      "keyframe policy: %d of %d scans, %.1f MB of features (every scan: %.1f MB), max F1 "
+      "%.3f (every scan %.3f), %d closures, trajectory error %.3f m (every scan %.3f)\n",
+      k["keyframes"].get<int>(), p["scans_evaluated"].get<int>(),
+      k["feature_bytes"].get<double>() / 1e6,
+      verified["keyframes"]["feature_bytes"].get<double>() / 1e6, pv["max_f1"].get<double>(),
+      verified["max_f1"].get<double>(), pv["closure_pose_error"]["accepted"].get<int>(),
+      pt["ate_optimised_m"].get<double>(), t["ate_optimised_m"].get<double>());
+  for (const std::string& d : {sim, out, policy_out}) std::filesystem::remove_all(d);
 }
 
 TEST(EvaluateCli, Vlp16DriveWithLocalMapsMeetsTheSparseSensorGoals) {

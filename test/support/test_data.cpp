@@ -58,6 +58,25 @@ PointBuffer loadKittiRevisitScan(int frame) {
   return readKittiBin(dir + "/kitti00_revisit/" + name);
 }
 
+Eigen::Isometry3d poseXYYaw(double x, double y, double yaw_deg) {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.translate(Eigen::Vector3d(x, y, 0.0));
+  t.rotate(Eigen::AngleAxisd(yaw_deg * 3.14159265358979323846 / 180.0, Eigen::Vector3d::UnitZ()));
+  return t;
+}
+
+PointBuffer seenFrom(const PointBuffer& scan, const Eigen::Isometry3d& pose) {
+  PointBuffer out = scan;
+  const Eigen::Isometry3d inv = pose.inverse();
+  for (std::size_t i = 0; i < scan.size(); ++i) {
+    const Eigen::Vector3d p = inv * Eigen::Vector3d(scan.x[i], scan.y[i], scan.z[i]);
+    out.x[i] = static_cast<float>(p.x());
+    out.y[i] = static_cast<float>(p.y());
+    out.z[i] = static_cast<float>(p.z());
+  }
+  return out;
+}
+
 Eigen::Isometry3d kittiLidarPose(std::size_t frame) {
   const std::string data = sharedDataDir();
   if (data.empty()) throw std::runtime_error("shared data not found");

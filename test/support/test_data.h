@@ -37,6 +37,11 @@ Eigen::Isometry3d kittiLidarPose(std::size_t frame);
 /// @brief Projection configuration of a sensor preset from config/sensors/<name>.yaml
 /// (e.g. "hdl64e", "os1_64", "vlp16").
 ProjectionConfig sensorPreset(const std::string& name);
+/// @brief A planar pose: translation (@p x, @p y, 0) metres, yaw @p yaw_deg degrees about z.
+Eigen::Isometry3d poseXYYaw(double x, double y, double yaw_deg);
+/// @brief @p scan as a sensor at @p pose (in the scan's own sensor frame) sees it: every point
+/// moved by pose^-1, everything else kept.
+PointBuffer seenFrom(const PointBuffer& scan, const Eigen::Isometry3d& pose);
 
 }  // namespace test
 }  // namespace ilc

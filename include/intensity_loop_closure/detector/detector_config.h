@@ -57,6 +57,35 @@ struct MatcherConfig {
   MatchDirections directions = MatchDirections::kBoth;
 };
 
+/// @brief When a scan becomes a keyframe (is kept in the database for later scans to find).
+/// A scan with a pose (tf or odometry, the pose process() is given) is a keyframe when it moved
+/// at least min_distance or turned at least min_rotation_deg from the last keyframe; a scan
+/// without one when max_interval seconds passed since the last keyframe. A criterion at 0 is
+/// off; with both pose criteria off every scan with a pose is a keyframe, with max_interval 0
+/// every scan without one. The first scan of a session is a keyframe, and so is a scan whose
+/// stamp is before the last keyframe's (a bag played again, a clock reset) or that has a pose
+/// when the last keyframe had none.
+struct KeyframeConfig {
+  double min_distance = 0.0;      ///< metres
+  double min_rotation_deg = 0.0;  ///< degrees
+  double max_interval = 0.0;      ///< seconds of scan time
+  /// Scans that are not keyframes are queried too. A closure of such a scan is handed on from
+  /// the last keyframe (query_id, query_stamp and transform are that keyframe's, by the motion
+  /// between the two poses) when both have a pose; without poses the scan is kept as a keyframe.
+  bool query_all = true;
+  /// At most this many closures per keyframe, its own and those handed on to it (0: no
+  /// limit): the scans between two keyframes would otherwise hand on one measurement of one
+  /// place several times. Later ones are left out (DetectionResult::closures_suppressed).
+  int max_closures = 1;
+
+  /// @brief Every problem, naming the parameter (keyframe.*), its value and the allowed values.
+  std::vector<std::string> validate() const;
+  /// @brief Whether every scan becomes a keyframe (all criteria off).
+  bool everyScan() const {
+    return min_distance <= 0.0 && min_rotation_deg <= 0.0 && max_interval <= 0.0;
+  }
+};
+
 /// @brief Everything that configures a detector.
 struct LoopDetectorConfig {
   ProjectionConfig projection;
@@ -69,6 +98,13 @@ struct LoopDetectorConfig {
   bool bow_normalise = false;
   /// Candidates among the most recent this-many scans are ignored (paper: 120).
   int exclusion_window = 120;
+  /// ...and those of the last this-many seconds of scan time (0: off).
+  double exclusion_seconds = 0.0;
+  /// ...and those fewer than this many metres of travel back (by the poses the scans come with;
+  /// 0: off). A robot that stands still then does not close loops with itself.
+  double exclusion_distance = 0.0;
+  /// Which scans are kept as keyframes.
+  KeyframeConfig keyframe;
   /// The best this-many candidates by retrieval score are verified (or reported, without
   /// verification).
   int top_k = 5;

@@ -88,6 +88,13 @@ struct LoopClosure {
   /// The pose is the bird's-eye planar fit's (with the ground planes): neither the panorama's
   /// pairs nor the guided ones verified, and inliers is the planar fit's count.
   bool bev_planar = false;
+  /// Found by a scan that is not a keyframe (KeyframeConfig::query_all) and handed on from the
+  /// last keyframe before it: query_id, query_session, query_stamp and transform are that
+  /// keyframe's, by the motion between the two poses, and the covariance carries the rotation's
+  /// uncertainty over that lever arm (the odometry's own is not added). inlier_pairs stay the
+  /// scan's.
+  bool handed_on = false;
+  double scan_stamp = 0.0;  ///< seconds: the stamp of the scan that found the closure
   /// Pose of the query sensor frame in the match sensor frame (p_match = transform * p_query);
   /// identity without verification.
   Eigen::Isometry3d transform = Eigen::Isometry3d::Identity();
@@ -105,7 +112,9 @@ std::string closureSource(const LoopClosure& closure);
 
 /// @brief What one process() call produced.
 struct DetectionResult {
-  uint64_t keyframe_id = 0;  ///< id given to the scan (in read-only mode: not stored)
+  /// Id given to the scan; when it is not kept (read-only mode, a scan the keyframe policy
+  /// leaves out) the id it would have had, which the next keyframe gets.
+  uint64_t keyframe_id = 0;
   uint32_t session = 0;
   /// Kept as a keyframe (indexed for later scans); false in read-only mode and when the database
   /// failed and the memory fallback is full (memory_fallback_keyframes).
@@ -118,8 +127,17 @@ struct DetectionResult {
   std::size_t keypoints = 0;
   std::vector<LoopCandidate> candidates;   ///< retrieved, best retrieval score first
   std::vector<LoopClosure> loop_closures;  ///< accepted, most inliers (or best score) first
-  /// Accepted closures left out beyond max_closures_per_scan (their candidates say accepted).
+  /// Accepted closures left out: beyond max_closures_per_scan, or, for a scan that is not a
+  /// keyframe, to the last keyframe itself (their candidates say accepted).
   std::size_t closures_suppressed = 0;
+  /// The keyframe policy (KeyframeConfig) made the scan a keyframe; false: queried only (or,
+  /// with query_all off, not even queried). Whether it was kept is `inserted`.
+  bool keyframe = true;
+  /// A scan the policy did not choose, kept as a keyframe because it closed a loop that could
+  /// not be handed on to the last keyframe (no pose).
+  bool promoted = false;
+  /// The index was queried (false: not a keyframe, and query_all off).
+  bool queried = true;
   StageTimings timings;
   Panorama panorama;  ///< of the query scan (for display)
   Features features;  ///< of the query scan
@@ -139,6 +157,16 @@ struct DetectorStatus {
   /// Failed attempts to write a keyframe to the database (count, since start).
   uint64_t persist_failures = 0;
   std::string last_persist_error;  ///< "" when no write failed
+  /// Scans given to process() since start (count).
+  uint64_t scans = 0;
+  /// Of those, scans the keyframe policy did not make keyframes (count, since start).
+  uint64_t non_keyframes = 0;
+  /// Non-keyframe scans kept as keyframes because their closure could not be handed on.
+  uint64_t keyframes_promoted = 0;
+  /// Closures of non-keyframe scans handed on to the last keyframe (count, since start).
+  uint64_t closures_handed_on = 0;
+  /// Accepted closures left out (DetectionResult::closures_suppressed; count, since start).
+  uint64_t closures_suppressed = 0;
 };
 
 /// @brief A keyframe as the detector keeps it in memory for verification and display.
@@ -255,7 +283,18 @@ class LoopDetector {
   void loadIndex();
   void addToIndex(const StoredKeyframe& keyframe);
   std::vector<LoopCandidate> retrieve(const Features& features, const BevFeatures& bev,
-                                      uint64_t query_id);
+                                      uint64_t end);
+  /// Whether the keyframe policy keeps a scan at @p stamp with @p pose.
+  bool isKeyframe(double stamp, const std::optional<Eigen::Isometry3d>& pose) const;
+  /// One past the last keyframe id the current scan may retrieve (the exclusion window).
+  uint64_t candidateEnd(double stamp) const;
+  /// Hands the closures of a non-keyframe scan at @p pose on to the last keyframe, leaving out
+  /// (counted in @p suppressed) those to that keyframe itself; false (and nothing changed) when
+  /// the scan or the keyframe has no pose.
+  bool handOn(std::vector<LoopClosure>& closures, const std::optional<Eigen::Isometry3d>& pose,
+              std::size_t& suppressed) const;
+  /// Appends a kept keyframe (and what the exclusion window needs of it).
+  void keep(StoredKeyframe stored, double stamp);
   void verifyCandidates(const Features& features, const std::vector<cv::Point3f>& cloud,
                         DetectionResult& result);
   bool verifyCandidate(const Features& features, const std::vector<cv::Point3f>& cloud,
@@ -297,6 +336,22 @@ class LoopDetector {
   std::unique_ptr<KeyframeStore> store_;
   std::unique_ptr<GeometricVerifier> verifier_;
   std::vector<StoredKeyframe> keyframes_;
+  /// What the exclusion window needs of each keyframe of the current session (in id order).
+  struct Recent {
+    uint64_t scan = 0;         ///< scans of the session before it
+    double stamp = 0.0;        ///< seconds
+    double travelled = 0.0;    ///< metres of travel in the session before it
+    std::size_t closures = 0;  ///< returned with it: its own and those handed on to it
+  };
+  std::vector<Recent> recent_;
+  uint64_t session_scans_ = 0;  ///< scans processed in the current session, this one included
+  double travelled_ = 0.0;      ///< metres between the session's consecutive poses
+  std::optional<Eigen::Vector3d> last_position_;  ///< of the last scan with a pose
+  uint64_t scans_ = 0;
+  uint64_t non_keyframes_ = 0;
+  uint64_t promoted_ = 0;
+  uint64_t handed_on_ = 0;
+  uint64_t suppressed_ = 0;
   uint32_t session_ = 1;
   uint64_t session_start_ = 0;           ///< first keyframe id of the current session
   uint64_t snapshot_keyframes_ = 0;      ///< covered by the snapshot file on disk

@@ -7,6 +7,7 @@
 
 #include <cstddef>
 #include <memory>
+#include <optional>
 #include <string>
 #include <unordered_map>
 #include <vector>
@@ -63,7 +64,10 @@ std::string toString(Protocol protocol);
 /// @brief One closure verification accepted, as the detector hands it to a backend.
 struct AcceptedClosure {
   std::size_t match = 0;  ///< scan index of the matched keyframe (closure.match_id is its id)
-  LoopClosure closure;    ///< as the detector returned it
+  /// Scan index of the query keyframe (closure.query_id): the query scan's own, or the last
+  /// keyframe's when the closure was handed on to it (LoopClosure::handed_on).
+  std::size_t query = 0;
+  LoopClosure closure;  ///< as the detector returned it
 };
 
 /// @brief What one query produced in one configuration.
@@ -100,8 +104,10 @@ std::vector<double> totalMilliseconds(const std::vector<QueryOutcome>& outcomes,
 /// @brief Several detectors fed the same scans in order. Each scan is projected once with the
 /// shared projection, timed, and given to every detector; entries whose feature settings are
 /// identical (and do not refine with ICP) share one extraction, whose time each of them reports.
-/// Each query is answered, then added (the detector's own order). The detectors are given no pose:
-/// ground truth is the caller's, matched to stamps() afterwards (ground_truth.h).
+/// Each query is answered, then added (the detector's own order). The detectors are given the
+/// pose the scans come with (odometry) when the caller has one, for the keyframe policy and the
+/// exclusion by distance; ground truth is the caller's, matched to stamps() afterwards
+/// (ground_truth.h).
 class DetectorEvaluation {
  public:
   /// @brief Creates one detector per entry, each with @p projection. Throws
@@ -115,9 +121,11 @@ class DetectorEvaluation {
 
   /// @brief Processes one scan (@p stamp in seconds). Throws std::invalid_argument for a scan
   /// the projection rejects (nothing is recorded then).
-  void process(const PointView& scan, double stamp);
+  void process(const PointView& scan, double stamp,
+               const std::optional<Eigen::Isometry3d>& pose = std::nullopt);
   /// @brief Same from a panorama built with the shared projection in @p projection_ms.
-  void processPanorama(const Panorama& panorama, double stamp, double projection_ms = 0.0);
+  void processPanorama(const Panorama& panorama, double stamp, double projection_ms = 0.0,
+                       const std::optional<Eigen::Isometry3d>& pose = std::nullopt);
 
   std::size_t scans() const { return stamps_.size(); }
   std::size_t entries() const { return entries_.size(); }

@@ -1,0 +1,53 @@
+#include "keyframe_options.h"
+
+namespace ilc {
+namespace tools {
+
+void addKeyframeOptions(CLI::App* command, KeyframeOptions& options) {
+  command
+      ->add_option("--keyframe-distance", options.min_distance,
+                   "Metres a scan with a pose must move from the last keyframe to become one "
+                   "(0 = off; default: the configuration's keyframe.min_distance)")
+      ->check(CLI::NonNegativeNumber);
+  command
+      ->add_option("--keyframe-rotation", options.min_rotation_deg,
+                   "Degrees a scan with a pose must turn from the last keyframe to become one "
+                   "(0 = off; default: keyframe.min_rotation_deg)")
+      ->check(CLI::NonNegativeNumber);
+  command
+      ->add_option("--keyframe-interval", options.max_interval,
+                   "Seconds after which a scan without a pose becomes a keyframe (0 = every "
+                   "scan; default: keyframe.max_interval)")
+      ->check(CLI::NonNegativeNumber);
+  command->add_flag("--every-scan", options.every_scan,
+                    "Keep every scan as a keyframe (the paper's protocol; the policy off)");
+  command
+      ->add_option("--closures-per-keyframe", options.max_closures,
+                   "At most this many closures per keyframe, its own and those of the scans "
+                   "after it (0 = no limit; default: keyframe.max_closures)")
+      ->check(CLI::NonNegativeNumber);
+  command
+      ->add_option("--exclusion-seconds", options.exclusion_seconds,
+                   "Seconds of the recent past that are no loop, besides the exclusion window's "
+                   "scans (0 = off; default: the configuration's)")
+      ->check(CLI::NonNegativeNumber);
+  command
+      ->add_option("--exclusion-distance", options.exclusion_distance,
+                   "Metres of recent travel that are no loop, by the poses the scans come with "
+                   "(0 = off; default: the configuration's)")
+      ->check(CLI::NonNegativeNumber);
+}
+
+void applyKeyframeOptions(const KeyframeOptions& options, LoopDetectorConfig& config) {
+  KeyframeConfig& k = config.keyframe;
+  if (options.min_distance) k.min_distance = *options.min_distance;
+  if (options.min_rotation_deg) k.min_rotation_deg = *options.min_rotation_deg;
+  if (options.max_interval) k.max_interval = *options.max_interval;
+  if (options.every_scan) k.min_distance = k.min_rotation_deg = k.max_interval = 0.0;
+  if (options.max_closures) k.max_closures = *options.max_closures;
+  if (options.exclusion_seconds) config.exclusion_seconds = *options.exclusion_seconds;
+  if (options.exclusion_distance) config.exclusion_distance = *options.exclusion_distance;
+}
+
+}  // namespace tools
+}  // namespace ilc

@@ -1,0 +1,35 @@
+#pragma once
+/// @file keyframe_options.h
+/// @brief Command-line options of the keyframe policy and the exclusion window (shared by
+/// `ilc evaluate` and `ilc detect`): each overrides the configuration's value when given.
+
+#include <optional>
+
+#include <CLI/CLI.hpp>
+
+#include "intensity_loop_closure/detector/detector_config.h"
+
+namespace ilc {
+namespace tools {
+
+/// @brief What the options set (nullopt: the configuration's).
+struct KeyframeOptions {
+  std::optional<double> min_distance;
+  std::optional<double> min_rotation_deg;
+  std::optional<double> max_interval;
+  bool every_scan = false;
+  std::optional<int> max_closures;
+  std::optional<double> exclusion_seconds;
+  std::optional<double> exclusion_distance;
+};
+
+/// @brief Adds --keyframe-distance, --keyframe-rotation, --keyframe-interval, --every-scan,
+/// --closures-per-keyframe,
+/// --exclusion-seconds and --exclusion-distance.
+void addKeyframeOptions(CLI::App* command, KeyframeOptions& options);
+
+/// @brief @p config with the options applied (--every-scan turns every criterion off).
+void applyKeyframeOptions(const KeyframeOptions& options, LoopDetectorConfig& config);
+
+}  // namespace tools
+}  // namespace ilc
