@@ -39,8 +39,8 @@ exclusion_distance: 0.0   # ...and those less than N metres of travel back, by t
 keyframe:                 # which scans are kept for later scans to find (0 = criterion off)
   min_distance: 3.0       # metres moved from the last keyframe, by the scan's pose (tf/odometry).
                           # Seed 1, `ilc evaluate --odometry`: 23 % of the scans kept (every scan:
-                          # max F1 0.934, 39 MB of features; 3 m: 0.922, 8.8 MB, no wrong pose,
-                          # trajectory error 0.152 -> 0.147 m; 2 m: 0.912, a wrong closure)
+                          # max F1 0.934, 39 MB of features; 3 m: 0.919, 8.8 MB, no wrong pose,
+                          # trajectory error 0.152 -> 0.147 m; 2 m: 0.913, 0.176 m)
   min_rotation_deg: 0.0   # or degrees turned (a 360-degree scan turned in place sees the same
                           # place: off)
   max_interval: 0.0       # seconds, for scans without a pose (0 = every such scan is a keyframe)
