@@ -65,8 +65,8 @@ struct EvaluateOptions {
   std::size_t voc_max_descriptors = 0;
   double gt_distance = 5.0;
   RevisitCategoryConfig categories;
-  int exclusion_window = -1;
-  KeyframeOptions keyframes;  ///< -1 = the configuration's
+  int exclusion_window = -1;  ///< -1 = the configuration's
+  KeyframeOptions keyframes;  ///< unset = the configuration's
   std::size_t max_scans = 0;
   std::string database;
   std::string model;
