@@ -82,14 +82,22 @@ double sceneOverlap(const Features& query, const StoredKeyframe& match,
   return keypointOverlap(transform, all_q, all_m, distance);
 }
 
-/// Why a fit whose scenes overlap by @p overlap is rejected ("" when it passes).
-std::string overlapProblem(double overlap, const VerifierConfig& config) {
-  if (config.min_keypoint_overlap <= 0.0 || overlap >= config.min_keypoint_overlap) return "";
+/// Why a fit whose scenes overlap by @p overlap is rejected against @p min_overlap (0 = off;
+/// "" when it passes); @p key names the bound when it is not min_keypoint_overlap.
+std::string overlapProblem(double overlap, double min_overlap, const VerifierConfig& config,
+                           const char* key = nullptr) {
+  if (min_overlap <= 0.0 || overlap >= min_overlap) return "";
   std::ostringstream why;
   why.precision(3);
   why << "the scenes do not overlap beyond the pairs (" << 100.0 * overlap
-      << " % of the keypoints within " << config.overlap_distance << " m)";
+      << " % of the keypoints within " << config.overlap_distance << " m";
+  if (key != nullptr) why << ", " << key << " " << 100.0 * min_overlap << " %";
+  why << ")";
   return why.str();
+}
+
+std::string overlapProblem(double overlap, const VerifierConfig& config) {
+  return overlapProblem(overlap, config.min_keypoint_overlap, config);
 }
 
 std::string closureSource(const LoopClosure& closure) {
@@ -843,17 +851,12 @@ bool LoopDetector::verifyCandidate(const Features& features, const std::vector<c
   PairFit fit = verifyPairs(
       features, match, matchDescriptors(features.descriptors, match.descriptors, config_.matcher));
   c.matches = static_cast<int>(fit.used.size());
-  const double min_panorama_overlap = config_.verifier.min_panorama_overlap;
-  if (fit.v.accepted && min_panorama_overlap > 0.0 && fit.keypoint_overlap < min_panorama_overlap) {
+  if (fit.v.accepted) {
     // The panorama's own pairs need more of the scenes to agree (geometric_verifier.h); the
     // bird's-eye paths below may still verify the candidate.
-    std::ostringstream why;
-    why.precision(3);
-    why << "the scenes do not overlap beyond the panorama's pairs (" << 100.0 * fit.keypoint_overlap
-        << " % of the keypoints within " << config_.verifier.overlap_distance
-        << " m, min_panorama_overlap " << 100.0 * min_panorama_overlap << " %)";
-    fit.v.accepted = false;
-    fit.v.reason = why.str();
+    fit.v.reason = overlapProblem(fit.keypoint_overlap, config_.verifier.min_panorama_overlap,
+                                  config_.verifier, "min_panorama_overlap");
+    fit.v.accepted = fit.v.reason.empty();
   }
   if (!fit.v.accepted && bev_extractor_ && !result.bev.empty() && !match.bev.empty()) {
     // The bird's-eye path: a planar fit of the bird's-eye features, then the panorama's
