@@ -299,6 +299,8 @@ set(ILC_CORE_TESTS
   local_map
   # keyframe policy and exclusion in seconds and metres (issue 20)
   keyframe_policy
+  # closures per place: order, non-maximum suppression, minimum interval (issue 20)
+  closure_flow
   io_readers
   real_scans_kitti
   synthetic_scan

@@ -49,9 +49,21 @@ keyframe:                 # which scans are kept for later scans to find (0 = cr
   max_closures: 1         # closures per keyframe, its own and those handed on to it (0 = no
                           # limit; without it the trajectory error above is 0.191 m)
 top_k: 5                  # candidates verified per scan (and bev.top_k more from the bird's-eye view)
-max_closures_per_scan: 1  # accepted closures returned per scan, most inliers first (0 = all): more
-                          # closures of one scan to neighbouring keyframes count one measurement
-                          # several times in a backend (seed 1: trajectory error 0.166 -> 0.148 m)
+max_closures_per_scan: 1  # accepted closures returned per scan, the first by closure_order (0 =
+                          # all): more closures of one scan to neighbouring keyframes count one
+                          # measurement several times in a backend (seed 1, 3 m keyframes:
+                          # trajectory error 0.171 m with all, 0.147 m with 1)
+closure_order: inliers    # which accepted closure comes first: inliers (most) | nearest (shortest
+                          # verified translation). Seed 1, 3 m keyframes: nearest has max F1 0.961
+                          # (0.919), closure error p50 0.078 m (0.104), but trajectory error
+                          # 0.185 m (0.147), so it is not the default
+place:                    # closures to one place: match keyframes of one session near each other
+  radius: 5.0             # metres between their poses: one closure per place and scan (0 = off;
+                          # with all closures per scan, seed 1: 109 closures instead of 191,
+                          # trajectory error 0.154 m instead of 0.171)
+  keyframes: 0            # ...or at most N keyframe ids apart, for keyframes without poses
+  min_interval: 0.0       # seconds between two closures to one place (0 = off; seed 1 with 2 s:
+                          # 46 closures, trajectory error 0.192 m)
 min_score: 0.0            # retrieval score a candidate needs, 0..1
 verification: true        # false: the paper's pure retrieval (best candidate, unverified)
 

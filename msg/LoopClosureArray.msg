@@ -30,5 +30,6 @@ uint32 candidates
 # Time from the PointCloud2 arriving at the nodelet to this message, milliseconds (queueing,
 # conversion, tf lookup and detection).
 float64 latency_ms
-# The accepted loop closures, most inliers (or best score without verification) first.
+# The accepted loop closures, first by closure_order (most inliers, or the nearest match
+# keyframe; best score without verification), at most one per place (place.radius).
 LoopClosure[] closures

@@ -15,7 +15,47 @@ constexpr EnumName<MatchDirections> kDirectionNames[] = {{"query", MatchDirectio
                                                          {"either", MatchDirections::kEither},
                                                          {"both", MatchDirections::kBoth}};
 
+constexpr EnumName<ClosureOrder> kOrderNames[] = {{"inliers", ClosureOrder::kInliers},
+                                                  {"nearest", ClosureOrder::kNearest}};
+
 }  // namespace
+
+ClosureOrder parseClosureOrder(const std::string& text) {
+  return parseEnum(text, "closure_order", kOrderNames);
+}
+std::string toString(ClosureOrder order) { return enumName(order, kOrderNames); }
+
+std::vector<std::string> PlaceConfig::validate() const {
+  std::vector<std::string> problems;
+  if (!(radius >= 0.0) || !std::isfinite(radius)) {
+    problems.push_back(
+        describeProblem("place.radius", formatDouble(radius), "metres, 0 (off) or more"));
+  }
+  if (keyframes < 0) {
+    problems.push_back(
+        describeProblem("place.keyframes", std::to_string(keyframes), "0 (off) or more keyframes"));
+  }
+  if (!(min_interval >= 0.0) || !std::isfinite(min_interval)) {
+    problems.push_back(describeProblem("place.min_interval", formatDouble(min_interval),
+                                       "seconds, 0 (off) or more"));
+  } else if (min_interval > 0.0 && radius <= 0.0 && keyframes <= 0) {
+    problems.push_back(describeProblem("place.min_interval", formatDouble(min_interval),
+                                       "0 while place.radius and place.keyframes are both 0 "
+                                       "(no rule says which keyframes are one place)"));
+  }
+  return problems;
+}
+
+bool PlaceConfig::samePlace(uint32_t session_a, uint64_t id_a, const Eigen::Isometry3d* pose_a,
+                            uint32_t session_b, uint64_t id_b,
+                            const Eigen::Isometry3d* pose_b) const {
+  if (session_a != session_b) return false;  // poses of two sessions are in unrelated frames
+  if (pose_a && pose_b) {
+    return radius > 0.0 && (pose_a->translation() - pose_b->translation()).norm() <= radius;
+  }
+  const uint64_t apart = id_a > id_b ? id_a - id_b : id_b - id_a;
+  return keyframes > 0 && apart <= static_cast<uint64_t>(keyframes);
+}
 
 MatchDirections parseMatchDirections(const std::string& text) {
   return parseEnum(text, "matcher.directions", kDirectionNames);
@@ -79,6 +119,7 @@ std::vector<std::string> LoopDetectorConfig::validate() const {
     add(describeProblem("max_closures_per_scan", std::to_string(max_closures_per_scan),
                         "0 (all) or more"));
   }
+  for (const std::string& p : place.validate()) add(p);
   if (!(min_score >= 0.0 && min_score <= 1.0)) {
     add(describeProblem("min_score", formatDouble(min_score), "0..1"));
   }

@@ -969,19 +969,75 @@ void LoopDetector::verifyCandidates(const Features& features, const std::vector<
       continue;
     }
     if (verifyCandidate(features, cloud, result, c, lc)) {
+      c.distance = lc.transform.translation().norm();
       result.loop_closures.push_back(std::move(lc));
     }
   }
   if (config_.verification) {
-    std::stable_sort(
-        result.loop_closures.begin(), result.loop_closures.end(),
-        [](const LoopClosure& a, const LoopClosure& b) { return a.inliers > b.inliers; });
+    auto& closures = result.loop_closures;
+    if (config_.closure_order == ClosureOrder::kNearest) {
+      std::stable_sort(closures.begin(), closures.end(),
+                       [](const LoopClosure& a, const LoopClosure& b) {
+                         return a.transform.translation().squaredNorm() <
+                                b.transform.translation().squaredNorm();
+                       });
+    } else {
+      std::stable_sort(
+          closures.begin(), closures.end(),
+          [](const LoopClosure& a, const LoopClosure& b) { return a.inliers > b.inliers; });
+    }
+    // Non-maximum suppression: the first closure to each place.
+    std::size_t kept = 0;
+    for (std::size_t i = 0; i < closures.size(); ++i) {
+      const bool seen = std::any_of(
+          closures.begin(), closures.begin() + static_cast<std::ptrdiff_t>(kept),
+          [&](const LoopClosure& k) { return samePlace(k.match_id, closures[i].match_id); });
+      if (seen) {
+        ++result.closures_suppressed;
+      } else {
+        if (kept != i) closures[kept] = std::move(closures[i]);
+        ++kept;
+      }
+    }
+    closures.resize(kept);
   }
   const auto max = static_cast<std::size_t>(config_.max_closures_per_scan);
   if (max > 0 && result.loop_closures.size() > max) {
-    result.closures_suppressed = result.loop_closures.size() - max;
+    result.closures_suppressed += result.loop_closures.size() - max;
     result.loop_closures.resize(max);
   }
+}
+
+bool LoopDetector::samePlace(uint64_t a, uint64_t b) const {
+  const StoredKeyframe& ka = keyframes_.at(a);
+  const StoredKeyframe& kb = keyframes_.at(b);
+  return config_.place.samePlace(ka.session, ka.id, ka.pose ? &*ka.pose : nullptr, kb.session,
+                                 kb.id, kb.pose ? &*kb.pose : nullptr);
+}
+
+void LoopDetector::suppressTooSoon(std::vector<LoopClosure>& closures, double stamp,
+                                   std::size_t& suppressed) {
+  const double interval = config_.place.min_interval;
+  if (interval <= 0.0) return;
+  // Forgotten: closures older than the interval, and those stamped after this scan (a bag
+  // played again, a clock reset).
+  place_closures_.erase(std::remove_if(place_closures_.begin(), place_closures_.end(),
+                                       [&](const std::pair<double, uint64_t>& p) {
+                                         return p.first <= stamp - interval || p.first > stamp;
+                                       }),
+                        place_closures_.end());
+  const auto too_soon = std::remove_if(closures.begin(), closures.end(), [&](const LoopClosure& c) {
+    return std::any_of(
+        place_closures_.begin(), place_closures_.end(),
+        [&](const std::pair<double, uint64_t>& p) { return samePlace(p.second, c.match_id); });
+  });
+  suppressed += static_cast<std::size_t>(closures.end() - too_soon);
+  closures.erase(too_soon, closures.end());
+}
+
+void LoopDetector::rememberPlaces(const std::vector<LoopClosure>& closures, double stamp) {
+  if (config_.place.min_interval <= 0.0) return;
+  for (const LoopClosure& c : closures) place_closures_.emplace_back(stamp, c.match_id);
 }
 
 DetectionResult LoopDetector::compare(const PointView& scan, double stamp, uint64_t match_id) {
@@ -1124,6 +1180,7 @@ DetectionResult LoopDetector::processWithCloud(Features features, BevFeatures be
 
   t = Clock::now();
   verifyCandidates(result.features, cloud, result);
+  suppressTooSoon(result.loop_closures, stamp, result.closures_suppressed);
   for (LoopClosure& lc : result.loop_closures) {
     lc.query_stamp = stamp;
     lc.scan_stamp = stamp;
@@ -1150,6 +1207,7 @@ DetectionResult LoopDetector::processWithCloud(Features features, BevFeatures be
       ++promoted_;
     }
   }
+  rememberPlaces(result.loop_closures, stamp);
   result.timings.verification_ms = msSince(t);
 
   t = Clock::now();

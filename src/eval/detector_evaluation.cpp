@@ -273,13 +273,18 @@ void DetectorEvaluation::processPanorama(const Panorama& panorama, double stamp,
       o.retrieved_match = scanOf(r.candidates.front().match_id);
       o.retrieval_score = r.candidates.front().score;
     }
-    // The best accepted: most inliers, the better retrieval score on a tie.
+    // The best accepted, as the detector orders its closures (closure_order): most inliers or
+    // the nearest, then the better retrieval score. Its inliers are the query's score, so
+    // that a threshold above them leaves the query without a match (never an optimistic one).
+    const bool nearest = entries_[k].detector.closure_order == ClosureOrder::kNearest;
+    const auto better = [&](const LoopCandidate& c, const LoopCandidate& b) {
+      if (nearest && c.distance != b.distance) return c.distance < b.distance;
+      if (c.inliers != b.inliers) return c.inliers > b.inliers;
+      return c.score > b.score;
+    };
     const LoopCandidate* best = nullptr;
     for (const LoopCandidate& c : r.candidates) {
-      if (!c.accepted) continue;
-      if (best == nullptr || c.inliers > best->inliers ||
-          (c.inliers == best->inliers && c.score > best->score))
-        best = &c;
+      if (c.accepted && (best == nullptr || better(c, *best))) best = &c;
     }
     if (best != nullptr) {
       o.accepted = true;

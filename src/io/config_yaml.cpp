@@ -429,6 +429,12 @@ DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::str
       });
       in.read("top_k", d.top_k);
       in.read("max_closures_per_scan", d.max_closures_per_scan);
+      in.readEnum("closure_order", &parseClosureOrder, d.closure_order);
+      in.section("place", [&](Section& n) {
+        n.read("radius", d.place.radius);
+        n.read("keyframes", d.place.keyframes);
+        n.read("min_interval", d.place.min_interval);
+      });
       in.read("min_score", d.min_score);
       in.read("verification", d.verification);
       in.section("matcher", [&](Section& n) {

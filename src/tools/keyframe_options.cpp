@@ -36,6 +36,21 @@ void addKeyframeOptions(CLI::App* command, KeyframeOptions& options) {
                    "Metres of recent travel that are no loop, by the poses the scans come with "
                    "(0 = off; default: the configuration's)")
       ->check(CLI::NonNegativeNumber);
+  command
+      ->add_option("--closure-order", options.closure_order,
+                   "Which accepted closure of a scan comes first: inliers (most) or nearest "
+                   "(shortest verified translation; default: closure_order)")
+      ->check(CLI::IsMember({"inliers", "nearest"}));
+  command
+      ->add_option("--place-radius", options.place_radius,
+                   "Metres within which match keyframes of one session are one place: one "
+                   "closure per place and scan (0 = off; default: place.radius)")
+      ->check(CLI::NonNegativeNumber);
+  command
+      ->add_option("--place-interval", options.place_interval,
+                   "Seconds between two closures to one place (0 = off; default: "
+                   "place.min_interval)")
+      ->check(CLI::NonNegativeNumber);
 }
 
 void applyKeyframeOptions(const KeyframeOptions& options, LoopDetectorConfig& config) {
@@ -47,6 +62,9 @@ void applyKeyframeOptions(const KeyframeOptions& options, LoopDetectorConfig& co
   if (options.max_closures) k.max_closures = *options.max_closures;
   if (options.exclusion_seconds) config.exclusion_seconds = *options.exclusion_seconds;
   if (options.exclusion_distance) config.exclusion_distance = *options.exclusion_distance;
+  if (options.closure_order) config.closure_order = parseClosureOrder(*options.closure_order);
+  if (options.place_radius) config.place.radius = *options.place_radius;
+  if (options.place_interval) config.place.min_interval = *options.place_interval;
 }
 
 }  // namespace tools

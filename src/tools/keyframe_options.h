@@ -1,9 +1,11 @@
 #pragma once
 /// @file keyframe_options.h
 /// @brief Command-line options of the keyframe policy and the exclusion window (shared by
-/// `ilc evaluate` and `ilc detect`): each overrides the configuration's value when given.
+/// `ilc evaluate` and `ilc detect`), and of the flow of closures: each overrides the
+/// configuration's value when given.
 
 #include <optional>
+#include <string>
 
 #include <CLI/CLI.hpp>
 
@@ -21,11 +23,14 @@ struct KeyframeOptions {
   std::optional<int> max_closures;
   std::optional<double> exclusion_seconds;
   std::optional<double> exclusion_distance;
+  std::optional<std::string> closure_order;
+  std::optional<double> place_radius;
+  std::optional<double> place_interval;
 };
 
 /// @brief Adds --keyframe-distance, --keyframe-rotation, --keyframe-interval, --every-scan,
-/// --closures-per-keyframe,
-/// --exclusion-seconds and --exclusion-distance.
+/// --closures-per-keyframe, --exclusion-seconds, --exclusion-distance, --closure-order,
+/// --place-radius and --place-interval.
 void addKeyframeOptions(CLI::App* command, KeyframeOptions& options);
 
 /// @brief @p config with the options applied (--every-scan turns every criterion off).

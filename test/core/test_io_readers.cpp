@@ -196,6 +196,19 @@ TEST(DetectorSettings, ThePackageFileGivesTheDocumentedDefaults) {
   EXPECT_EQ(s.detector.snapshot_interval, defaults.snapshot_interval);
   EXPECT_EQ(s.detector.memory_fallback_keyframes, defaults.memory_fallback_keyframes);
   EXPECT_EQ(s.detector.database_retry_max_interval, defaults.database_retry_max_interval);
+  EXPECT_EQ(s.detector.max_closures_per_scan, defaults.max_closures_per_scan);
+  EXPECT_EQ(s.detector.closure_order, defaults.closure_order);
+  EXPECT_EQ(s.detector.place.radius, defaults.place.radius);
+  EXPECT_EQ(s.detector.place.keyframes, defaults.place.keyframes);
+  EXPECT_EQ(s.detector.place.min_interval, defaults.place.min_interval);
+  const DetectorSettings flow = detectorSettingsFromYaml(
+      YAML::Load("{closure_order: nearest, place: {radius: 0, keyframes: 4, min_interval: 2}}"),
+      "test");
+  EXPECT_EQ(flow.detector.closure_order, ClosureOrder::kNearest);
+  EXPECT_EQ(flow.detector.place.radius, 0.0);
+  EXPECT_EQ(flow.detector.place.keyframes, 4);
+  EXPECT_EQ(flow.detector.place.min_interval, 2.0);
+  EXPECT_NE(settingsError("{closure_order: best}").find("closure_order"), std::string::npos);
   EXPECT_EQ(detectorSettingsFromYaml(YAML::Load("{memory_fallback_keyframes: 7}"), "test")
                 .detector.memory_fallback_keyframes,
             7);

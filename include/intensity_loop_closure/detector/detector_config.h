@@ -3,6 +3,8 @@
 /// @brief What configures the loop detector: the index, the descriptor matcher, and the whole
 /// pipeline's settings, each with validate().
 
+#include <Eigen/Geometry>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -86,6 +88,35 @@ struct KeyframeConfig {
   }
 };
 
+/// @brief Which of a scan's accepted closures comes first (max_closures_per_scan keeps the first).
+enum class ClosureOrder {
+  kInliers,  ///< most inliers first
+  kNearest,  ///< shortest verified translation first: the match keyframe nearest the scan
+};
+ClosureOrder parseClosureOrder(const std::string& text);
+std::string toString(ClosureOrder order);
+
+/// @brief Closures to one place: neighbouring keyframes of one session, by their poses or ids.
+/// Of a scan's closures to one place only the first (by closure_order) is returned
+/// (non-maximum suppression), and a closure to a place that had one less than min_interval
+/// seconds before is left out; both count in DetectionResult::closures_suppressed.
+struct PlaceConfig {
+  /// Match keyframes of one session whose poses are at most this many metres apart are one
+  /// place (0: off). With max_closures_per_scan 1 it changes nothing.
+  double radius = 5.0;
+  /// ...and, when either has no pose, those at most this many keyframe ids apart (0: off).
+  int keyframes = 0;
+  /// Seconds of scan time between two closures to one place (0: off; needs radius or
+  /// keyframes). A car driving through a revisited street then gives one closure per interval.
+  double min_interval = 0.0;
+
+  /// @brief Every problem, naming the parameter (place.*), its value and the allowed values.
+  std::vector<std::string> validate() const;
+  /// @brief Whether two keyframes are one place by these rules.
+  bool samePlace(uint32_t session_a, uint64_t id_a, const Eigen::Isometry3d* pose_a,
+                 uint32_t session_b, uint64_t id_b, const Eigen::Isometry3d* pose_b) const;
+};
+
 /// @brief Everything that configures a detector.
 struct LoopDetectorConfig {
   ProjectionConfig projection;
@@ -108,10 +139,15 @@ struct LoopDetectorConfig {
   /// The best this-many candidates by retrieval score are verified (or reported, without
   /// verification).
   int top_k = 5;
-  /// At most this many of a scan's accepted closures are returned, most inliers first (0: all).
+  /// At most this many of a scan's accepted closures are returned, the first by closure_order
+  /// (0: all).
   /// The others are as accepted in the candidates, but a backend given several closures of one
   /// scan to neighbouring keyframes of the same place counts one measurement several times.
   int max_closures_per_scan = 1;
+  /// Which accepted closure of a scan comes first.
+  ClosureOrder closure_order = ClosureOrder::kInliers;
+  /// Closures to neighbouring keyframes of one place.
+  PlaceConfig place;
   /// Candidates need at least this retrieval score (HBST: fraction of query descriptors matched,
   /// BoW: L1 score, both 0..1).
   double min_score = 0.0;

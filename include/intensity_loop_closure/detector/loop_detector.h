@@ -60,6 +60,8 @@ struct LoopCandidate {
   bool accepted = false;
   std::string reason;         ///< why verification rejected it ("" when accepted)
   double icp_fitness = -1.0;  ///< metres^2 when ICP ran, else -1
+  /// Metres between the two scans by the accepted transform (closure_order nearest); else 0.
+  double distance = 0.0;
   /// Retrieved by the bird's-eye index only (it follows the panorama's candidates).
   bool from_bev = false;
 };
@@ -126,9 +128,11 @@ struct DetectionResult {
   std::size_t unpersisted_keyframes = 0;
   std::size_t keypoints = 0;
   std::vector<LoopCandidate> candidates;   ///< retrieved, best retrieval score first
-  std::vector<LoopClosure> loop_closures;  ///< accepted, most inliers (or best score) first
-  /// Accepted closures left out: beyond max_closures_per_scan, or, for a scan that is not a
-  /// keyframe, to the last keyframe itself (their candidates say accepted).
+  std::vector<LoopClosure> loop_closures;  ///< accepted, first by closure_order
+  /// Accepted closures left out (their candidates say accepted): to a place another closure
+  /// of the scan goes to, or that had one less than place.min_interval before (PlaceConfig);
+  /// beyond max_closures_per_scan or keyframe.max_closures; or, for a scan that is not a
+  /// keyframe, to the last keyframe itself.
   std::size_t closures_suppressed = 0;
   /// The keyframe policy (KeyframeConfig) made the scan a keyframe; false: queried only (or,
   /// with query_all off, not even queried). Whether it was kept is `inserted`.
@@ -295,6 +299,13 @@ class LoopDetector {
               std::size_t& suppressed) const;
   /// Appends a kept keyframe (and what the exclusion window needs of it).
   void keep(StoredKeyframe stored, double stamp);
+  /// @brief Whether match keyframes @p a and @p b are one place (config_.place).
+  bool samePlace(uint64_t a, uint64_t b) const;
+  /// @brief Leaves out closures to a place that had a returned closure less than
+  /// place.min_interval seconds before @p stamp, counting them in @p suppressed.
+  void suppressTooSoon(std::vector<LoopClosure>& closures, double stamp, std::size_t& suppressed);
+  /// @brief Remembers the returned closures of the scan at @p stamp for place.min_interval.
+  void rememberPlaces(const std::vector<LoopClosure>& closures, double stamp);
   void verifyCandidates(const Features& features, const std::vector<cv::Point3f>& cloud,
                         DetectionResult& result);
   bool verifyCandidate(const Features& features, const std::vector<cv::Point3f>& cloud,
@@ -344,6 +355,8 @@ class LoopDetector {
     std::size_t closures = 0;  ///< returned with it: its own and those handed on to it
   };
   std::vector<Recent> recent_;
+  /// Returned closures of the last place.min_interval seconds: scan stamp, match keyframe.
+  std::deque<std::pair<double, uint64_t>> place_closures_;
   uint64_t session_scans_ = 0;  ///< scans processed in the current session, this one included
   double travelled_ = 0.0;      ///< metres between the session's consecutive poses
   std::optional<Eigen::Vector3d> last_position_;  ///< of the last scan with a pose

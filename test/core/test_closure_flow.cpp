@@ -1,0 +1,252 @@
+/// Tests of the flow of closures a scan gives a backend (issue 20, item 2): closure_order (the
+/// nearest match keyframe or the most inliers first), non-maximum suppression over neighbouring
+/// keyframes of one place (place.radius by poses, place.keyframes by ids without them), and the
+/// minimum time between two closures to one place (place.min_interval), each counted in
+/// closures_suppressed. Real KITTI scans (../shared/data).
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "intensity_loop_closure/detector/loop_detector.h"
+#include "intensity_loop_closure/eval/detector_evaluation.h"
+#include "test_data.h"
+
+namespace ilc {
+namespace {
+
+using test::poseXYYaw;
+using test::seenFrom;
+
+LoopDetectorConfig kittiConfig() {
+  LoopDetectorConfig c;
+  c.projection = test::sensorPreset("hdl64e");
+  c.features = FeatureConfig::paperPreset(ExtractorType::kOrb);
+  c.features.vertical_upsample = 2;
+  c.exclusion_window = 1;
+  c.max_closures_per_scan = 0;  // every accepted closure, unless a test says otherwise
+  c.place.radius = 0.0;
+  return c;
+}
+
+TEST(ClosureFlow, ValidationNamesTheKeys) {
+  LoopDetectorConfig config;
+  config.place.radius = -1.0;
+  config.place.keyframes = -2;
+  EXPECT_EQ(config.validate().size(), 2U);
+  config.place = PlaceConfig{};
+  config.place.radius = 0.0;
+  config.place.min_interval = 2.0;  // no rule says which keyframes are one place
+  const std::vector<std::string> problems = config.validate();
+  ASSERT_EQ(problems.size(), 1U);
+  EXPECT_NE(problems[0].find("place.min_interval"), std::string::npos) << problems[0];
+  config.place.keyframes = 3;
+  EXPECT_TRUE(config.validate().empty());
+  EXPECT_EQ(parseClosureOrder("nearest"), ClosureOrder::kNearest);
+  EXPECT_EQ(toString(ClosureOrder::kInliers), "inliers");
+  EXPECT_THROW(parseClosureOrder("closest"), std::invalid_argument);
+}
+
+TEST(ClosureFlow, OnePlaceIsOneSessionsKeyframesWithinTheRadiusOrTheIds) {
+  PlaceConfig place;
+  place.radius = 5.0;
+  place.keyframes = 2;
+  const Eigen::Isometry3d a = poseXYYaw(0, 0, 0), near = poseXYYaw(4, 3, 90),
+                          far = poseXYYaw(4, 3.1, 0);
+  EXPECT_TRUE(place.samePlace(1, 0, &a, 1, 40, &near));  // 5 m: poses decide, not ids
+  EXPECT_FALSE(place.samePlace(1, 0, &a, 1, 1, &far));
+  EXPECT_FALSE(place.samePlace(1, 0, &a, 2, 1, &near));   // another session's frame
+  EXPECT_TRUE(place.samePlace(1, 7, nullptr, 1, 5, &a));  // a pose missing: ids decide
+  EXPECT_FALSE(place.samePlace(1, 7, nullptr, 1, 4, nullptr));
+  place.keyframes = 0;
+  EXPECT_FALSE(place.samePlace(1, 7, nullptr, 1, 7, nullptr));
+}
+
+class ClosureFlowTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ILC_SHARED_DATA_OR_SKIP(data);
+    place_ = test::loadKittiScan(0);
+    others_ = {test::loadKittiRevisitScan(850), test::loadKittiRevisitScan(88)};
+  }
+
+  /// Keyframes 0-3: the place seen from 0, 1, 2 and 3 m along x, then keyframes 4 and 5 of two
+  /// unrelated places (with or without their poses).
+  void build(LoopDetector& detector, bool poses) const {
+    for (int i = 0; i < 4; ++i) {
+      const Eigen::Isometry3d pose = poseXYYaw(i, 0, 0);
+      const DetectionResult r = detector.process(seenFrom(place_, pose).view(), 0.1 * i,
+                                                 poses ? std::optional(pose) : std::nullopt);
+      ASSERT_TRUE(r.inserted);
+    }
+    for (std::size_t i = 0; i < others_.size(); ++i) {
+      const Eigen::Isometry3d pose = poseXYYaw(100.0 * static_cast<double>(i + 1), 50, 0);
+      detector.process(others_[i].view(), 1.0 + static_cast<double>(i),
+                       poses ? std::optional(pose) : std::nullopt);
+    }
+    ASSERT_EQ(detector.size(), 6U);
+  }
+
+  /// The place again, from 1.3 m along x, 0.4 m to the side and turned by 20 degrees.
+  DetectionResult revisit(LoopDetector& detector, double stamp, bool poses = true,
+                          double along = 1.3) const {
+    const Eigen::Isometry3d pose = poseXYYaw(along, 0.4, 20.0);
+    return detector.process(seenFrom(place_, pose).view(), stamp,
+                            poses ? std::optional(pose) : std::nullopt);
+  }
+
+  static std::size_t accepted(const DetectionResult& r) {
+    std::size_t n = 0;
+    for (const LoopCandidate& c : r.candidates) n += c.accepted ? 1 : 0;
+    return n;
+  }
+
+  PointBuffer place_;
+  std::vector<PointBuffer> others_;
+};
+
+TEST_F(ClosureFlowTest, TheNearestKeyframeComesFirstWithClosureOrderNearest) {
+  LoopDetectorConfig config = kittiConfig();
+  LoopDetector by_inliers(config);
+  build(by_inliers, true);
+  const DetectionResult a = revisit(by_inliers, 10.0);
+  // The case this test is about: more than one keyframe of the place accepted.
+  ASSERT_GE(a.loop_closures.size(), 2U)
+      << "accepted " << accepted(a) << " of " << a.candidates.size();
+  for (std::size_t i = 1; i < a.loop_closures.size(); ++i)
+    EXPECT_GE(a.loop_closures[i - 1].inliers, a.loop_closures[i].inliers);
+
+  config.closure_order = ClosureOrder::kNearest;
+  LoopDetector by_distance(config);
+  build(by_distance, true);
+  const DetectionResult n = revisit(by_distance, 10.0);
+  ASSERT_EQ(n.loop_closures.size(), a.loop_closures.size());  // the same closures, reordered
+  for (std::size_t i = 1; i < n.loop_closures.size(); ++i) {
+    EXPECT_LE(n.loop_closures[i - 1].transform.translation().norm(),
+              n.loop_closures[i].transform.translation().norm());
+  }
+  // The truth: keyframe 1 (at 1 m) is 0.5 m from the revisit, keyframe 2 0.8 m, the others
+  // more. Only if verification accepted keyframe 1 must it come first.
+  bool has_1 = false;
+  for (const LoopClosure& c : n.loop_closures) has_1 = has_1 || c.match_id == 1;
+  const uint64_t nearest = has_1 ? 1 : 2;
+  EXPECT_EQ(n.loop_closures[0].match_id, nearest);
+  const Eigen::Isometry3d truth =
+      poseXYYaw(static_cast<double>(nearest), 0, 0).inverse() * poseXYYaw(1.3, 0.4, 20.0);
+  const double error = (n.loop_closures[0].transform.translation() - truth.translation()).norm();
+  std::cout << "nearest first: keyframe " << n.loop_closures[0].match_id << " of "
+            << n.loop_closures.size() << " closures, translation error " << error
+            << " m (bound 0.15 m)\n";
+  EXPECT_LT(error, 0.15);
+}
+
+TEST_F(ClosureFlowTest, TheEvaluationScoresAQueryByTheClosureTheDetectorReturns) {
+  // Two entries that differ in closure_order only; the evaluation's match of the revisit query
+  // (scan 6) must be each detector's first closure, and its score that closure's inliers.
+  LoopDetectorConfig inliers = kittiConfig();
+  // The keypoint-overlap check would reject keyframe 1's texture-less quarter (below); it is
+  // not what this test is about.
+  inliers.verifier.min_keypoint_overlap = 0.0;
+  LoopDetectorConfig nearest = inliers;
+  nearest.closure_order = ClosureOrder::kNearest;
+  DetectorEvaluation evaluation(inliers.projection, {{"inliers", inliers}, {"nearest", nearest}});
+  std::vector<PointBuffer> scans;
+  std::vector<Eigen::Isometry3d> poses;
+  for (int i = 0; i < 4; ++i) {
+    poses.push_back(poseXYYaw(i, 0, 0));
+    scans.push_back(seenFrom(place_, poses.back()));
+  }
+  // Keyframe 1, the nearest to the revisit, without intensity texture in its front-left quarter:
+  // fewer keypoints there, so fewer inliers than keyframe 2 (0.8 m away) has.
+  PointBuffer& flat = scans[1];
+  for (std::size_t i = 0; i < flat.size(); ++i) {
+    if (flat.y[i] > 0.0F && flat.x[i] > 0.0F) flat.intensity[i] = 0.0F;
+  }
+  for (std::size_t i = 0; i < others_.size(); ++i) {
+    poses.push_back(poseXYYaw(100.0 * static_cast<double>(i + 1), 50, 0));
+    scans.push_back(others_[i]);
+  }
+  poses.push_back(poseXYYaw(1.3, 0.4, 20.0));
+  scans.push_back(seenFrom(place_, poses.back()));
+  for (std::size_t i = 0; i < scans.size(); ++i)
+    evaluation.process(scans[i].view(), 0.1 * static_cast<double>(i), poses[i]);
+  const QueryOutcome& by_inliers = evaluation.outcomes(0).back();
+  const QueryOutcome& by_distance = evaluation.outcomes(1).back();
+  ASSERT_TRUE(by_inliers.accepted);
+  ASSERT_TRUE(by_distance.accepted);
+  ASSERT_GE(by_inliers.closures.size(), 2U);  // more than one keyframe to choose from
+  EXPECT_EQ(by_inliers.accepted_match, by_inliers.closures[0].match);
+  EXPECT_EQ(by_inliers.inliers, by_inliers.closures[0].closure.inliers);
+  EXPECT_EQ(by_distance.accepted_match, by_distance.closures[0].match);
+  EXPECT_EQ(by_distance.inliers, by_distance.closures[0].closure.inliers);
+  EXPECT_EQ(by_distance.accepted_match, 1U);  // 0.5 m away; the others 0.8 m or more
+  std::cout << "first closure: scan " << by_inliers.accepted_match << " by inliers ("
+            << by_inliers.inliers << "), scan " << by_distance.accepted_match << " by distance ("
+            << by_distance.inliers << ")\n";
+  // The two orders choose differently here, so the checks above tell them apart.
+  EXPECT_NE(by_inliers.accepted_match, by_distance.accepted_match);
+}
+
+TEST_F(ClosureFlowTest, OneClosurePerPlaceByPosesOrByIds) {
+  LoopDetectorConfig config = kittiConfig();
+  LoopDetector all(config);
+  build(all, true);
+  const DetectionResult a = revisit(all, 10.0);
+  ASSERT_GE(a.loop_closures.size(), 2U) << "accepted " << accepted(a);
+  EXPECT_EQ(a.closures_suppressed, 0U);
+
+  // The four keyframes of the place lie within 3 m: one place, one closure, the first by order.
+  config.place.radius = 5.0;
+  LoopDetector by_radius(config);
+  build(by_radius, true);
+  const DetectionResult r = revisit(by_radius, 10.0);
+  ASSERT_EQ(r.loop_closures.size(), 1U);
+  EXPECT_EQ(r.loop_closures[0].match_id, a.loop_closures[0].match_id);
+  EXPECT_EQ(r.closures_suppressed, a.loop_closures.size() - 1);
+  EXPECT_EQ(by_radius.status().closures_suppressed, a.loop_closures.size() - 1);
+  // Half a metre: keyframes 1 m apart are all places of their own.
+  config.place.radius = 0.5;
+  LoopDetector tight(config);
+  build(tight, true);
+  EXPECT_EQ(revisit(tight, 10.0).loop_closures.size(), a.loop_closures.size());
+
+  // Without poses the ids decide: keyframes 0-3 are at most 3 apart.
+  config.place.radius = 5.0;
+  config.place.keyframes = 3;
+  LoopDetector by_ids(config);
+  build(by_ids, false);
+  const DetectionResult i = revisit(by_ids, 10.0, false);
+  ASSERT_GE(accepted(i), 2U);
+  EXPECT_EQ(i.loop_closures.size(), 1U);
+  EXPECT_EQ(i.closures_suppressed, accepted(i) - 1);
+}
+
+TEST_F(ClosureFlowTest, AMinimumTimeBetweenTwoClosuresToOnePlace) {
+  LoopDetectorConfig config = kittiConfig();
+  config.max_closures_per_scan = 1;
+  config.place.radius = 5.0;
+  config.place.min_interval = 1.0;
+  LoopDetector detector(config);
+  build(detector, true);
+  // Revisits at 10, 10.5, 10.9 and 11.1 s (each a keyframe, found by the next ones too: within
+  // 5 m of the place, so one place with it). Returned: 10 s, then 11.1 s, more than 1 s after
+  // the last one returned.
+  std::vector<std::size_t> returned, suppressed, found;
+  for (const double stamp : {10.0, 10.5, 10.9, 11.1}) {
+    const DetectionResult r = revisit(detector, stamp, true, 1.3 + (stamp - 10.0));
+    returned.push_back(r.loop_closures.size());
+    suppressed.push_back(r.closures_suppressed);
+    found.push_back(accepted(r));
+  }
+  for (std::size_t k = 0; k < found.size(); ++k) ASSERT_GE(found[k], 1U) << "revisit " << k;
+  EXPECT_EQ(returned, (std::vector<std::size_t>{1, 0, 0, 1}));
+  for (const std::size_t k : {std::size_t{1}, std::size_t{2}})
+    EXPECT_EQ(suppressed[k], found[k]) << "revisit " << k;
+  // A bag played again (the clock goes back): nothing remembered is in the way.
+  const DetectionResult again = revisit(detector, 10.2);
+  EXPECT_EQ(again.loop_closures.size(), 1U);
+}
+
+}  // namespace
+}  // namespace ilc
