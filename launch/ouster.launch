@@ -1,12 +1,16 @@
 <!-- Loop closures next to an Ouster driver (ouster_ros), or on an Ouster bag.
      roslaunch intensity_loop_closure ouster.launch sensor:=os1-64 fixed_frame:=odom
-     ouster_ros publishes organised clouds in os_sensor; with `manager` set to the driver's
-     nodelet manager (os_nodelet_mgr) and start_manager:=false the clouds are not copied. -->
+     ouster_ros publishes organised clouds in os_sensor, on /ouster/points (legacy:=true: the
+     ouster_ros before 0.9, /os_cloud_node/points). With `manager` set to the driver's nodelet
+     manager (/ouster/os_nodelet_mgr; legacy: /os_nodelet_mgr) and start_manager:=false the
+     clouds are not copied. -->
 <launch>
   <arg name="sensor" default="os1-64"
        doc="Ouster preset: os0-32, os0-64, os0-128, os1-32, os1-64, os1-128, os2-32, os2-64, os2-128"/>
-  <arg name="points" default="/os_cloud_node/points"
-       doc="The driver's cloud topic (/os_cloud_node/points; newer ouster_ros: /ouster/points)"/>
+  <arg name="legacy" default="false"
+       doc="true: the legacy ouster_ros (before 0.9), whose clouds are on /os_cloud_node/points"/>
+  <arg name="points" default="$(eval '/os_cloud_node/points' if legacy else '/ouster/points')"
+       doc="The driver's cloud topic (default /ouster/points; legacy:=true: /os_cloud_node/points)"/>
   <arg name="intensity_field" default="intensity"
        doc="Field read as intensity: intensity (signal photons) or reflectivity"/>
   <arg name="config" default="$(find intensity_loop_closure)/config/loop_closure.yaml"
@@ -16,7 +20,7 @@
   <arg name="queue_policy" default="" doc="drop_oldest (live) or process_all (bags); empty: drop_oldest"/>
   <arg name="standalone" default="false" doc="Run the standalone node instead of a nodelet"/>
   <arg name="manager" default="loop_closure_manager"
-       doc="Nodelet manager (the driver's, e.g. os_nodelet_mgr, with start_manager:=false)"/>
+       doc="Nodelet manager (the driver's, /ouster/os_nodelet_mgr, with start_manager:=false)"/>
   <arg name="start_manager" default="true" doc="Start the manager named by `manager`"/>
   <arg name="rviz" default="false" doc="Start rviz with config/loop_closure.rviz"/>
 

@@ -969,7 +969,7 @@ void LoopDetector::verifyCandidates(const Features& features, const std::vector<
       continue;
     }
     if (verifyCandidate(features, cloud, result, c, lc)) {
-      c.distance = lc.transform.translation().norm();
+      c.transform = lc.transform;
       result.loop_closures.push_back(std::move(lc));
     }
   }

@@ -95,7 +95,7 @@ ClosurePoseSummary summariseClosurePoses(const std::vector<ClosurePoseError>& er
   for (const ClosurePoseError& e : errors) {
     t.push_back(e.translation_m);
     r.push_back(e.rotation_deg);
-    const bool wrong = e.translation_m > kWrongTranslationM || e.rotation_deg > kWrongRotationDeg;
+    const bool wrong = isWrongClosure(e);
     if (wrong) ++s.wrong_2m_10deg;
     if (e.translation_m > kImpreciseTranslationM || e.rotation_deg > kImpreciseRotationDeg)
       ++s.wrong_05m_2deg;

@@ -278,7 +278,9 @@ void DetectorEvaluation::processPanorama(const Panorama& panorama, double stamp,
     // that a threshold above them leaves the query without a match (never an optimistic one).
     const bool nearest = entries_[k].detector.closure_order == ClosureOrder::kNearest;
     const auto better = [&](const LoopCandidate& c, const LoopCandidate& b) {
-      if (nearest && c.distance != b.distance) return c.distance < b.distance;
+      const double dc = c.transform.translation().squaredNorm();
+      const double db = b.transform.translation().squaredNorm();
+      if (nearest && dc != db) return dc < db;
       if (c.inliers != b.inliers) return c.inliers > b.inliers;
       return c.score > b.score;
     };
@@ -291,6 +293,7 @@ void DetectorEvaluation::processPanorama(const Panorama& panorama, double stamp,
       o.accepted_match = scanOf(best->match_id);
       o.accepted_score = best->score;
       o.inliers = best->inliers;
+      o.accepted_transform = best->transform;
     }
     if (entries_[k].detector.verification) {
       for (LoopClosure& c : r.loop_closures) {

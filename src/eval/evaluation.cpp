@@ -65,6 +65,7 @@ PrCurve computePrCurve(const std::vector<QueryRecord>& records, const ScanPositi
   struct Judged {
     double score;
     bool correct;
+    bool wrong_pose;
   };
   std::vector<Judged> accepted;
   std::vector<bool> seen(positions.size(), false);
@@ -86,12 +87,12 @@ PrCurve computePrCurve(const std::vector<QueryRecord>& records, const ScanPositi
     ++curve.queries;
     if (truth.has_loop[r.query]) ++curve.queries_with_loop;
     if (r.has_candidate) {
-      accepted.push_back({r.score, isTrueLoop(positions, r.query, r.match, config)});
+      accepted.push_back({r.score, isTrueLoop(positions, r.query, r.match, config), r.wrong_pose});
     }
   }
   std::stable_sort(accepted.begin(), accepted.end(),
                    [](const Judged& a, const Judged& b) { return a.score > b.score; });
-  std::size_t tp = 0, fp = 0;
+  std::size_t tp = 0, fp = 0, wrong = 0;
   for (std::size_t k = 0; k < accepted.size();) {
     // Every candidate with this score is accepted together: one point per distinct score.
     const double threshold = accepted[k].score;
@@ -101,11 +102,13 @@ PrCurve computePrCurve(const std::vector<QueryRecord>& records, const ScanPositi
       } else {
         ++fp;
       }
+      if (accepted[k].wrong_pose) ++wrong;
     }
     PrPoint p;
     p.threshold = threshold;
     p.tp = tp;
     p.fp = fp;
+    p.wrong = wrong;
     // A correct candidate implies a true loop of its query, so tp <= queries_with_loop.
     p.fn = curve.queries_with_loop - tp;
     p.precision = static_cast<double>(tp) / static_cast<double>(tp + fp);
@@ -132,6 +135,7 @@ PrSummary summarisePrCurve(const PrCurve& curve) {
       s.threshold_at_max_f1 = p.threshold;
     }
     if (p.fp == 0) s.recall_at_100_precision = std::max(s.recall_at_100_precision, p.recall);
+    if (p.wrong == 0) s.recall_at_zero_wrong = std::max(s.recall_at_zero_wrong, p.recall);
     s.auc += (p.recall - previous_recall) * p.precision;
     previous_recall = p.recall;
   }

@@ -164,13 +164,16 @@ struct RowResult {
   std::vector<RevisitInfo> revisits;  ///< per scan, by that truth
 };
 
-nlohmann::json summaryJson(const PrSummary& s, const PrCurve& c) {
+/// @p poses_judged: the records say whether each transform is wrong (verified, with ground truth).
+nlohmann::json summaryJson(const PrSummary& s, const PrCurve& c, bool poses_judged) {
   nlohmann::json j;
   j["max_f1"] = s.max_f1;
   j["precision_at_max_f1"] = s.precision_at_max_f1;
   j["recall_at_max_f1"] = s.recall_at_max_f1;
   j["threshold_at_max_f1"] = s.threshold_at_max_f1;
   j["recall_at_100_precision"] = s.recall_at_100_precision;
+  j["recall_at_zero_wrong"] =
+      poses_judged ? nlohmann::json(s.recall_at_zero_wrong) : nlohmann::json(nullptr);
   j["auc"] = s.auc;
   j["queries"] = s.queries;
   j["queries_with_loop"] = s.queries_with_loop;
@@ -569,8 +572,19 @@ void runEvaluate(const EvaluateOptions& o) {
   std::vector<RowResult> results(rows.size());
   for (std::size_t r = 0; r < rows.size(); ++r) {
     const EvaluationEntry& e = evaluation.entry(rows[r].entry);
-    results[r].records =
-        toRecords(evaluation.outcomes(rows[r].entry), rows[r].protocol, e.detector.verification);
+    const std::vector<QueryOutcome>& outcomes = evaluation.outcomes(rows[r].entry);
+    results[r].records = toRecords(outcomes, rows[r].protocol, e.detector.verification);
+    if (rows[r].protocol == Protocol::kVerified) {
+      // Whether each query's closure has a wrong transform, for the recall at zero wrong.
+      for (std::size_t i = 0; i < outcomes.size(); ++i) {
+        QueryRecord& rec = results[r].records[i];
+        const auto& pq = association.poses.at(rec.query);
+        if (!rec.has_candidate || !pq || !association.poses.at(rec.match)) continue;
+        const Eigen::Isometry3d truth = association.poses[rec.match]->inverse() * *pq;
+        rec.wrong_pose = isWrongClosure(closurePoseError(outcomes[i].accepted_transform, truth,
+                                                         Eigen::Matrix<double, 6, 6>::Identity()));
+      }
+    }
     for (const double d : distances) {
       LoopTruthConfig truth;
       truth.distance = d;
@@ -647,8 +661,9 @@ void runEvaluate(const EvaluateOptions& o) {
     const Row& row = rows[r];
     const EvaluationEntry& e = evaluation.entry(row.entry);
     const std::vector<QueryOutcome>& out = evaluation.outcomes(row.entry);
+    const bool judged = row.protocol == Protocol::kVerified;
     nlohmann::json c =
-        summaryJson(results[r].summaries[o.gt_distance], results[r].curves[o.gt_distance]);
+        summaryJson(results[r].summaries[o.gt_distance], results[r].curves[o.gt_distance], judged);
     c["name"] = e.name;
     c["verification"] = row.verification;
     c["protocol"] = toString(row.protocol);
@@ -705,7 +720,7 @@ void runEvaluate(const EvaluateOptions& o) {
     nlohmann::json at = nlohmann::json::object();
     for (const double d : distances) {
       at[fixed(d, d == std::floor(d) ? 0 : 2)] =
-          summaryJson(results[r].summaries[d], results[r].curves[d]);
+          summaryJson(results[r].summaries[d], results[r].curves[d], judged);
     }
     c["at_distance_m"] = at;
     // Per revisit category: the queries with a loop of each, and those found at the
@@ -880,14 +895,14 @@ void runEvaluate(const EvaluateOptions& o) {
   // pr_curves.csv
   {
     std::ofstream p(o.out + "/pr_curves.csv");
-    p << "config,verification,gt_distance,threshold,tp,fp,fn,precision,recall,f1\n";
+    p << "config,verification,gt_distance,threshold,tp,fp,fn,precision,recall,f1,wrong\n";
     p << std::setprecision(10);
     for (std::size_t r = 0; r < rows.size(); ++r) {
       for (const auto& [d, curve] : results[r].curves) {
         for (const PrPoint& pt : curve.points) {
           p << evaluation.entry(rows[r].entry).name << ',' << (rows[r].verification ? "on" : "off")
             << ',' << d << ',' << pt.threshold << ',' << pt.tp << ',' << pt.fp << ',' << pt.fn
-            << ',' << pt.precision << ',' << pt.recall << ',' << pt.f1 << '\n';
+            << ',' << pt.precision << ',' << pt.recall << ',' << pt.f1 << ',' << pt.wrong << '\n';
         }
       }
     }
@@ -901,15 +916,16 @@ void runEvaluate(const EvaluateOptions& o) {
     std::cout << j.dump() << "\n";
     return;
   }
-  std::printf("%-16s %-5s %7s %7s %7s %7s %7s %6s %9s\n", "config", "verif", "maxF1", "P", "R",
-              "R@100P", "AUC", "loops", "ms/scan");
+  std::printf("%-16s %-5s %7s %7s %7s %7s %8s %7s %6s %9s\n", "config", "verif", "maxF1", "P", "R",
+              "R@100P", "R@0wrong", "AUC", "loops", "ms/scan");
   for (const auto& c : configs) {
-    std::printf("%-16s %-5s %7.3f %7.3f %7.3f %7.3f %7.3f %6zu %9.1f\n",
+    const auto& zero = c["recall_at_zero_wrong"];
+    std::printf("%-16s %-5s %7.3f %7.3f %7.3f %7.3f %8s %7.3f %6zu %9.1f\n",
                 c["name"].get<std::string>().c_str(), c["verification"].get<bool>() ? "on" : "off",
                 c["max_f1"].get<double>(), c["precision_at_max_f1"].get<double>(),
                 c["recall_at_max_f1"].get<double>(), c["recall_at_100_precision"].get<double>(),
-                c["auc"].get<double>(), c["queries_with_loop"].get<std::size_t>(),
-                c["median_ms_per_scan"].get<double>());
+                zero.is_null() ? "-" : fixed(zero.get<double>(), 3).c_str(), c["auc"].get<double>(),
+                c["queries_with_loop"].get<std::size_t>(), c["median_ms_per_scan"].get<double>());
   }
   // Per revisit category (found at max F1 / queries with a loop) and the accepted closures'
   // pose errors (verified rows).

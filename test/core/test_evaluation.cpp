@@ -1,7 +1,7 @@
 // The evaluation protocol on hand-made cases: ground-truth loops and the exclusion window,
 // the precision-recall sweep (Eq. 3) with its false negatives, max F1, recall at 100 %
-// precision, the area under the curve, and the timing statistics. Every expected number is
-// worked out by hand in the comments.
+// precision and at zero wrong transforms, the area under the curve, and the timing
+// statistics. Every expected number is worked out by hand in the comments.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -151,6 +151,28 @@ TEST_F(PrCurveTest, SummaryGivesMaxF1RecallAt100PrecisionAndArea) {
   EXPECT_DOUBLE_EQ(s.auc, 0.5);
   EXPECT_EQ(s.queries, 8U);
   EXPECT_EQ(s.queries_with_loop, 3U);
+}
+
+TEST_F(PrCurveTest, RecallAtZeroWrongEndsAtTheFirstWrongTransformNotAtTheFirstWrongPlace) {
+  // No transform wrong (query 5's and 6's candidates are other places, seen with the right
+  // pose): every threshold qualifies, so the recall at zero wrong is the last one, 2/3, while
+  // R@100P ends at the first false positive, 1/3.
+  PrSummary s = summarisePrCurve(computePrCurve(records_, positions_, config_));
+  EXPECT_DOUBLE_EQ(s.recall_at_zero_wrong, 2.0 / 3.0);
+  EXPECT_DOUBLE_EQ(s.recall_at_100_precision, 1.0 / 3.0);
+  // Query 6's transform (0.7) wrong: the thresholds 0.9 and 0.8 have none (recall 1/3 at
+  // both), 0.7 and 0.6 have one.
+  records_[6].wrong_pose = true;
+  const PrCurve curve = computePrCurve(records_, positions_, config_);
+  const std::vector<std::size_t> wrong = {0, 0, 1, 1};
+  for (std::size_t k = 0; k < 4; ++k) EXPECT_EQ(curve.points[k].wrong, wrong[k]) << k;
+  EXPECT_DOUBLE_EQ(summarisePrCurve(curve).recall_at_zero_wrong, 1.0 / 3.0);
+  // Only query 7's (a right place, 0.6) wrong: a right place with a wrong transform is wrong,
+  // and zero wrong holds down to 0.7 (recall 1/3).
+  records_[6].wrong_pose = false;
+  records_[7].wrong_pose = true;
+  s = summarisePrCurve(computePrCurve(records_, positions_, config_));
+  EXPECT_DOUBLE_EQ(s.recall_at_zero_wrong, 1.0 / 3.0);
 }
 
 TEST_F(PrCurveTest, EqualScoresAreAcceptedTogether) {

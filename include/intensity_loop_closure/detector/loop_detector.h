@@ -60,8 +60,9 @@ struct LoopCandidate {
   bool accepted = false;
   std::string reason;         ///< why verification rejected it ("" when accepted)
   double icp_fitness = -1.0;  ///< metres^2 when ICP ran, else -1
-  /// Metres between the two scans by the accepted transform (closure_order nearest); else 0.
-  double distance = 0.0;
+  /// The accepted transform (LoopClosure::transform of this scan, before any hand-on);
+  /// identity unless accepted.
+  Eigen::Isometry3d transform = Eigen::Isometry3d::Identity();
   /// Retrieved by the bird's-eye index only (it follows the panorama's candidates).
   bool from_bev = false;
 };

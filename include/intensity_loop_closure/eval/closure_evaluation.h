@@ -81,6 +81,10 @@ ClosurePoseError closurePoseError(const Eigen::Isometry3d& estimate, const Eigen
 /// @brief Closures wrong by more than this are "wrong closures" (either bound exceeded).
 constexpr double kWrongTranslationM = 2.0;
 constexpr double kWrongRotationDeg = 10.0;
+/// @brief Whether @p e exceeds either bound of a wrong closure.
+inline bool isWrongClosure(const ClosurePoseError& e) {
+  return e.translation_m > kWrongTranslationM || e.rotation_deg > kWrongRotationDeg;
+}
 /// @brief Closures wrong by more than this are "imprecise" (either bound exceeded).
 constexpr double kImpreciseTranslationM = 0.5;
 constexpr double kImpreciseRotationDeg = 2.0;

@@ -83,6 +83,8 @@ struct QueryOutcome {
   std::size_t accepted_match = 0;
   double accepted_score = 0.0;  ///< retrieval score of the best accepted candidate
   int inliers = 0;              ///< of the best accepted candidate (0 without verification)
+  /// Its transform (the scan's own, before any hand-on; identity without verification).
+  Eigen::Isometry3d accepted_transform = Eigen::Isometry3d::Identity();
   /// Every closure the detector accepted (verification on), most inliers first: what it
   /// publishes, and what the pose-error evaluation judges.
   std::vector<AcceptedClosure> closures;

@@ -56,6 +56,9 @@ struct QueryRecord {
   bool has_candidate = false;  ///< false: nothing retrieved, or nothing accepted by verification
   std::size_t match = 0;       ///< the best candidate's scan (when has_candidate)
   double score = 0.0;          ///< the swept value: higher is more confident
+  /// The candidate's transform is wrong by more than 2 m or 10 degrees against the ground
+  /// truth (set by the caller where both are known: verification and ground-truth poses).
+  bool wrong_pose = false;
 };
 
 /// @brief One point of the precision-recall curve: the counts when every candidate with
@@ -65,6 +68,7 @@ struct PrPoint {
   std::size_t tp = 0;      ///< accepted and a true loop
   std::size_t fp = 0;      ///< accepted and not a true loop
   std::size_t fn = 0;      ///< the query has a true loop but no correct accepted candidate
+  std::size_t wrong = 0;   ///< accepted with a wrong transform (QueryRecord::wrong_pose)
   double precision = 0.0;  ///< tp / (tp + fp)
   double recall = 0.0;     ///< tp / (tp + fn); 0 when no query has a loop
   double f1 = 0.0;         ///< 2 P R / (P + R); 0 when P + R = 0
@@ -97,6 +101,10 @@ struct PrSummary {
   /// Largest recall among the thresholds with no false positive (0 when the most confident
   /// candidate is already wrong).
   double recall_at_100_precision = 0.0;
+  /// Largest recall among the thresholds at which no accepted candidate has a wrong transform
+  /// (QueryRecord::wrong_pose): a false positive with the right pose, a place just beyond the
+  /// loop distance, does not end it. At least recall_at_100_precision.
+  double recall_at_zero_wrong = 0.0;
   /// Area under the curve, non-interpolated average precision: sum over the points in threshold
   /// order of (R_k - R_(k-1)) P_k, with R_0 = 0.
   double auc = 0.0;
