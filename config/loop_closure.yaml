@@ -56,7 +56,10 @@ max_closures_per_scan: 1  # accepted closures returned per scan, the first by cl
 closure_order: inliers    # which accepted closure comes first: inliers (most) | nearest (shortest
                           # verified translation). Seed 1, 3 m keyframes: nearest has max F1 0.961
                           # (0.919), closure error p50 0.078 m (0.104), but trajectory error
-                          # 0.185 m (0.147), so it is not the default
+                          # 0.185 m (0.147): its closures have fewer inliers and hold the map less
+nearest_min_inlier_ratio: 0.0  # nearest: of the closures with at least this fraction of the most
+                          # inliers (0.5: max F1 0.946, trajectory error 0.159 m on seed 1;
+                          # 0.895 and 0.190 m on seed 5, where inliers gives 0.867 and 0.168 m)
 place:                    # closures to one place: match keyframes of one session near each other
   radius: 5.0             # metres between their poses: one closure per place and scan (0 = off;
                           # with all closures per scan, seed 1: 109 closures instead of 191,

@@ -120,6 +120,10 @@ std::vector<std::string> LoopDetectorConfig::validate() const {
                         "0 (all) or more"));
   }
   for (const std::string& p : place.validate()) add(p);
+  if (!(nearest_min_inlier_ratio >= 0.0 && nearest_min_inlier_ratio <= 1.0)) {
+    add(describeProblem("nearest_min_inlier_ratio", formatDouble(nearest_min_inlier_ratio),
+                        "0..1"));
+  }
   if (!(min_score >= 0.0 && min_score <= 1.0)) {
     add(describeProblem("min_score", formatDouble(min_score), "0..1"));
   }

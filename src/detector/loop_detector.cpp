@@ -975,17 +975,14 @@ void LoopDetector::verifyCandidates(const Features& features, const std::vector<
   }
   if (config_.verification) {
     auto& closures = result.loop_closures;
-    if (config_.closure_order == ClosureOrder::kNearest) {
-      std::stable_sort(closures.begin(), closures.end(),
-                       [](const LoopClosure& a, const LoopClosure& b) {
-                         return a.transform.translation().squaredNorm() <
-                                b.transform.translation().squaredNorm();
-                       });
-    } else {
-      std::stable_sort(
-          closures.begin(), closures.end(),
-          [](const LoopClosure& a, const LoopClosure& b) { return a.inliers > b.inliers; });
-    }
+    int most = 0;
+    for (const LoopClosure& c : closures) most = std::max(most, c.inliers);
+    const ClosureRanking ranking = config_.closureRanking(most);
+    std::stable_sort(closures.begin(), closures.end(),
+                     [&](const LoopClosure& a, const LoopClosure& b) {
+                       return ranking.before(a.inliers, a.transform.translation().norm(), b.inliers,
+                                             b.transform.translation().norm());
+                     });
     // Non-maximum suppression: the first closure to each place.
     std::size_t kept = 0;
     for (std::size_t i = 0; i < closures.size(); ++i) {

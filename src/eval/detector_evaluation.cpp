@@ -1,5 +1,6 @@
 #include "intensity_loop_closure/eval/detector_evaluation.h"
 
+#include <algorithm>
 #include <cctype>
 #include <chrono>
 #include <optional>
@@ -273,15 +274,20 @@ void DetectorEvaluation::processPanorama(const Panorama& panorama, double stamp,
       o.retrieved_match = scanOf(r.candidates.front().match_id);
       o.retrieval_score = r.candidates.front().score;
     }
-    // The best accepted, as the detector orders its closures (closure_order): most inliers or
-    // the nearest, then the better retrieval score. Its inliers are the query's score, so
-    // that a threshold above them leaves the query without a match (never an optimistic one).
-    const bool nearest = entries_[k].detector.closure_order == ClosureOrder::kNearest;
+    // The best accepted, as the detector orders its closures (closure_order: the most inliers,
+    // or the nearest of those with enough of them), then the better retrieval score. Its inliers
+    // are the query's score, so that a threshold above them leaves the query without a match
+    // (never an optimistic one).
+    int most = 0;
+    for (const LoopCandidate& c : r.candidates) {
+      if (c.accepted) most = std::max(most, c.inliers);
+    }
+    const ClosureRanking ranking = entries_[k].detector.closureRanking(most);
     const auto better = [&](const LoopCandidate& c, const LoopCandidate& b) {
-      const double dc = c.transform.translation().squaredNorm();
-      const double db = b.transform.translation().squaredNorm();
-      if (nearest && dc != db) return dc < db;
-      if (c.inliers != b.inliers) return c.inliers > b.inliers;
+      const double dc = c.transform.translation().norm();
+      const double db = b.transform.translation().norm();
+      if (ranking.before(c.inliers, dc, b.inliers, db)) return true;
+      if (ranking.before(b.inliers, db, c.inliers, dc)) return false;
       return c.score > b.score;
     };
     const LoopCandidate* best = nullptr;

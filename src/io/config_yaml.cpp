@@ -430,6 +430,7 @@ DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::str
       in.read("top_k", d.top_k);
       in.read("max_closures_per_scan", d.max_closures_per_scan);
       in.readEnum("closure_order", &parseClosureOrder, d.closure_order);
+      in.read("nearest_min_inlier_ratio", d.nearest_min_inlier_ratio);
       in.section("place", [&](Section& n) {
         n.read("radius", d.place.radius);
         n.read("keyframes", d.place.keyframes);

@@ -63,6 +63,27 @@ TEST(ClosureFlow, OnePlaceIsOneSessionsKeyframesWithinTheRadiusOrTheIds) {
   EXPECT_FALSE(place.samePlace(1, 7, nullptr, 1, 7, nullptr));
 }
 
+TEST(ClosureFlow, TheNearestAmongThoseWithEnoughInliers) {
+  // Closures (inliers, metres): A (80, 6), B (50, 1), C (30, 0.5).
+  ClosureRanking by_inliers;
+  by_inliers.most_inliers = 80;
+  EXPECT_TRUE(by_inliers.before(80, 6.0, 50, 1.0));
+  EXPECT_FALSE(by_inliers.before(50, 1.0, 80, 6.0));
+  ClosureRanking nearest{ClosureOrder::kNearest, 0.0, 80};
+  EXPECT_TRUE(nearest.before(30, 0.5, 50, 1.0));  // C first: the nearest of all
+  EXPECT_TRUE(nearest.before(50, 1.0, 80, 6.0));
+  // With half the most inliers (40) required: B first, then A; C (30) after both.
+  ClosureRanking half{ClosureOrder::kNearest, 0.5, 80};
+  EXPECT_TRUE(half.before(50, 1.0, 80, 6.0));
+  EXPECT_TRUE(half.before(80, 6.0, 30, 0.5));
+  EXPECT_FALSE(half.before(30, 0.5, 50, 1.0));
+  EXPECT_FALSE(half.before(50, 1.0, 50, 1.0));  // a tie
+  LoopDetectorConfig config;
+  config.nearest_min_inlier_ratio = 1.5;
+  ASSERT_EQ(config.validate().size(), 1U);
+  EXPECT_NE(config.validate()[0].find("nearest_min_inlier_ratio"), std::string::npos);
+}
+
 class ClosureFlowTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -150,7 +171,10 @@ TEST_F(ClosureFlowTest, TheEvaluationScoresAQueryByTheClosureTheDetectorReturns)
   inliers.verifier.min_keypoint_overlap = 0.0;
   LoopDetectorConfig nearest = inliers;
   nearest.closure_order = ClosureOrder::kNearest;
-  DetectorEvaluation evaluation(inliers.projection, {{"inliers", inliers}, {"nearest", nearest}});
+  LoopDetectorConfig enough = nearest;  // the nearest with at least 0.9 of the most inliers
+  enough.nearest_min_inlier_ratio = 0.9;
+  DetectorEvaluation evaluation(inliers.projection,
+                                {{"inliers", inliers}, {"nearest", nearest}, {"enough", enough}});
   std::vector<PointBuffer> scans;
   std::vector<Eigen::Isometry3d> poses;
   for (int i = 0; i < 4; ++i) {
@@ -186,6 +210,18 @@ TEST_F(ClosureFlowTest, TheEvaluationScoresAQueryByTheClosureTheDetectorReturns)
             << by_distance.inliers << ")\n";
   // The two orders choose differently here, so the checks above tell them apart.
   EXPECT_NE(by_inliers.accepted_match, by_distance.accepted_match);
+  // Keyframe 1 has too few inliers for a ratio of 0.9: the nearest of those with enough.
+  const QueryOutcome& by_enough = evaluation.outcomes(2).back();
+  ASSERT_TRUE(by_enough.accepted);
+  EXPECT_EQ(by_enough.accepted_match, by_enough.closures[0].match);
+  EXPECT_NE(by_enough.accepted_match, 1U);
+  EXPECT_GE(by_enough.inliers, 0.9 * by_inliers.inliers);
+  for (const AcceptedClosure& c : by_enough.closures) {
+    if (c.closure.inliers >= 0.9 * by_inliers.inliers) {
+      EXPECT_LE(by_enough.closures[0].closure.transform.translation().norm(),
+                c.closure.transform.translation().norm());
+    }
+  }
 }
 
 TEST_F(ClosureFlowTest, OneClosurePerPlaceByPosesOrByIds) {

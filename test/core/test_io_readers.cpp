@@ -198,13 +198,16 @@ TEST(DetectorSettings, ThePackageFileGivesTheDocumentedDefaults) {
   EXPECT_EQ(s.detector.database_retry_max_interval, defaults.database_retry_max_interval);
   EXPECT_EQ(s.detector.max_closures_per_scan, defaults.max_closures_per_scan);
   EXPECT_EQ(s.detector.closure_order, defaults.closure_order);
+  EXPECT_EQ(s.detector.nearest_min_inlier_ratio, defaults.nearest_min_inlier_ratio);
   EXPECT_EQ(s.detector.place.radius, defaults.place.radius);
   EXPECT_EQ(s.detector.place.keyframes, defaults.place.keyframes);
   EXPECT_EQ(s.detector.place.min_interval, defaults.place.min_interval);
-  const DetectorSettings flow = detectorSettingsFromYaml(
-      YAML::Load("{closure_order: nearest, place: {radius: 0, keyframes: 4, min_interval: 2}}"),
-      "test");
+  const DetectorSettings flow =
+      detectorSettingsFromYaml(YAML::Load("{closure_order: nearest, nearest_min_inlier_ratio: 0.5,"
+                                          " place: {radius: 0, keyframes: 4, min_interval: 2}}"),
+                               "test");
   EXPECT_EQ(flow.detector.closure_order, ClosureOrder::kNearest);
+  EXPECT_EQ(flow.detector.nearest_min_inlier_ratio, 0.5);
   EXPECT_EQ(flow.detector.place.radius, 0.0);
   EXPECT_EQ(flow.detector.place.keyframes, 4);
   EXPECT_EQ(flow.detector.place.min_interval, 2.0);

@@ -91,10 +91,32 @@ struct KeyframeConfig {
 /// @brief Which of a scan's accepted closures comes first (max_closures_per_scan keeps the first).
 enum class ClosureOrder {
   kInliers,  ///< most inliers first
-  kNearest,  ///< shortest verified translation first: the match keyframe nearest the scan
+  /// shortest verified translation first, the match keyframe nearest the scan, among the
+  /// closures with at least nearest_min_inlier_ratio of the most inliers (the others follow,
+  /// most inliers first)
+  kNearest,
 };
 ClosureOrder parseClosureOrder(const std::string& text);
 std::string toString(ClosureOrder order);
+
+/// @brief The order of one scan's accepted closures (LoopDetectorConfig::closure_order).
+struct ClosureRanking {
+  ClosureOrder order = ClosureOrder::kInliers;
+  double nearest_min_inlier_ratio = 0.0;
+  int most_inliers = 0;  ///< among the scan's accepted closures
+
+  /// @brief Whether a closure with @p inliers_a inliers and @p distance_a metres of verified
+  /// translation comes before one with @p inliers_b and @p distance_b (false on a tie).
+  bool before(int inliers_a, double distance_a, int inliers_b, double distance_b) const {
+    if (order == ClosureOrder::kNearest) {
+      const double floor = nearest_min_inlier_ratio * most_inliers;
+      const bool near_a = inliers_a >= floor, near_b = inliers_b >= floor;
+      if (near_a != near_b) return near_a;
+      if (near_a && distance_a != distance_b) return distance_a < distance_b;
+    }
+    return inliers_a > inliers_b;
+  }
+};
 
 /// @brief Closures to one place: neighbouring keyframes of one session, by their poses or ids.
 /// Of a scan's closures to one place only the first (by closure_order) is returned
@@ -146,6 +168,14 @@ struct LoopDetectorConfig {
   int max_closures_per_scan = 1;
   /// Which accepted closure of a scan comes first.
   ClosureOrder closure_order = ClosureOrder::kInliers;
+  /// closure_order nearest: the nearest among the closures with at least this fraction of the
+  /// most inliers (0: the nearest of all).
+  double nearest_min_inlier_ratio = 0.0;
+  /// @brief The ranking of closures for a scan whose accepted closures have at most
+  /// @p most_inliers inliers.
+  ClosureRanking closureRanking(int most_inliers) const {
+    return {closure_order, nearest_min_inlier_ratio, most_inliers};
+  }
   /// Closures to neighbouring keyframes of one place.
   PlaceConfig place;
   /// Candidates need at least this retrieval score (HBST: fraction of query descriptors matched,

@@ -85,7 +85,7 @@ struct QueryOutcome {
   int inliers = 0;              ///< of the best accepted candidate (0 without verification)
   /// Its transform (the scan's own, before any hand-on; identity without verification).
   Eigen::Isometry3d accepted_transform = Eigen::Isometry3d::Identity();
-  /// Every closure the detector accepted (verification on), most inliers first: what it
+  /// Every closure the detector accepted (verification on), first by closure_order: what it
   /// publishes, and what the pose-error evaluation judges.
   std::vector<AcceptedClosure> closures;
   StageTimings timings;  ///< projection_ms is the shared projection's
