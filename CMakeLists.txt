@@ -104,7 +104,7 @@ if(NOT ILC_CORE_ONLY)
     roscpp nodelet pluginlib rosbag sensor_msgs std_msgs geometry_msgs visualization_msgs
     image_transport cv_bridge tf2_ros tf2_msgs nav_msgs message_generation)
   add_message_files(FILES LoopClosure.msg LoopClosureArray.msg StageTiming.msg)
-  add_service_files(FILES SaveDatabase.srv ResetSession.srv GetStatus.srv)
+  add_service_files(FILES SaveDatabase.srv ResetSession.srv GetStatus.srv GetKeyframe.srv)
   generate_messages(DEPENDENCIES std_msgs geometry_msgs)
   catkin_package(
     INCLUDE_DIRS include

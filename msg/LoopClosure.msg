@@ -24,6 +24,23 @@ uint32 query_session
 uint32 match_session
 # The start of the matched keyframe's sweep (seconds since the epoch, as stored).
 time match_stamp
+# The matched keyframe's sensor frame (the header.frame_id of its PointCloud2, as stored; ""
+# for keyframes of databases written before this field). `transform` is between
+# header.frame_id and this frame, at the two keyframes' stamps.
+string match_frame_id
+
+# Poses of the two keyframes' sensor frames in the fixed frame `pose_frame_id` (the nodelet's
+# fixed_frame, by tf at each keyframe's stamp when it was recorded), valid only when the flag
+# is true (no fixed_frame, or no tf at that time: false). For a handed-on closure the query
+# pose is the keyframe's it was handed to. A match of an earlier session has its pose in that
+# session's fixed frame: same name, but an odometry frame restarts at each run, so compare it
+# with the query pose only within one session (query_session == match_session). A keyframe's
+# pose is also available later: the get_keyframe service, `ilc db export DIR --tum FILE`.
+string pose_frame_id
+bool query_pose_valid
+geometry_msgs/Pose query_pose
+bool match_pose_valid
+geometry_msgs/Pose match_pose
 
 # Retrieval score of the match (unitless, in [0, 1]; HBST: fraction of query descriptors with a
 # match in the keyframe; bag of words: L1 score).

@@ -34,6 +34,8 @@ void identify(LoopClosure& lc, const DetectionResult& result, const LoopCandidat
   lc.query_session = result.session;
   lc.match_session = match.session;
   lc.match_stamp = match.stamp;
+  lc.match_frame_id = match.frame_id;
+  lc.match_pose = match.pose;
   lc.score = c.score;
 }
 
@@ -280,6 +282,7 @@ void LoopDetector::openDatabase() {
     }
     keyframes_.push_back(toStoredKeyframe(k.id, k.session, k.stamp, k.pose, k.features));
     keyframes_.back().cloud = k.cloud;
+    keyframes_.back().frame_id = k.frame_id;
     if (config_.bev.enabled) {
       if (!k.bev) {
         throw StoreError("database '" + config_.database_dir + "': keyframe " +
@@ -684,6 +687,7 @@ bool LoopDetector::handOn(std::vector<LoopClosure>& closures,
     c.query_id = anchor.id;
     c.query_session = anchor.session;
     c.query_stamp = anchor.stamp;
+    c.query_pose = anchor.pose;
     c.handed_on = true;
     if (!c.verified) continue;  // the transform is unknown either way
     const Eigen::Vector3d v = c.transform.linear() * query_T_anchor.translation();
@@ -1181,6 +1185,7 @@ DetectionResult LoopDetector::processWithCloud(Features features, BevFeatures be
   for (LoopClosure& lc : result.loop_closures) {
     lc.query_stamp = stamp;
     lc.scan_stamp = stamp;
+    lc.query_pose = pose;
   }
   if (!result.keyframe && !result.loop_closures.empty()) {
     // The closure belongs to a pose-graph node: the last keyframe's when the motion to it is
@@ -1212,6 +1217,7 @@ DetectionResult LoopDetector::processWithCloud(Features features, BevFeatures be
     StoredKeyframe stored =
         toStoredKeyframe(result.keyframe_id, session_, stamp, pose, result.features);
     stored.cloud = std::move(cloud);
+    stored.frame_id = frame_id_;
     // A copy that owns its descriptors: the caller keeps result.bev and may change it.
     if (bev_extractor_) stored.bev = copyOf(result.bev);
     if (store_) {
@@ -1219,6 +1225,7 @@ DetectionResult LoopDetector::processWithCloud(Features features, BevFeatures be
       k.id = result.keyframe_id;
       k.stamp = stamp;
       k.pose = pose;
+      k.frame_id = frame_id_;
       k.features = result.features;
       k.cloud = stored.cloud;
       if (bev_extractor_) k.bev = stored.bev;

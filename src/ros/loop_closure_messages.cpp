@@ -28,10 +28,21 @@ Eigen::Isometry3d fromTransformMsg(const geometry_msgs::Transform& t) {
   return pose;
 }
 
+geometry_msgs::Pose toPoseMsg(const Eigen::Isometry3d& pose) {
+  const geometry_msgs::Transform t = toTransformMsg(pose);
+  geometry_msgs::Pose p;
+  p.position.x = t.translation.x;
+  p.position.y = t.translation.y;
+  p.position.z = t.translation.z;
+  p.orientation = t.rotation;
+  return p;
+}
+
 intensity_loop_closure::LoopClosure toLoopClosureMsg(const LoopClosure& c,
                                                      const std_msgs::Header& header,
                                                      const std::string& extractor,
-                                                     const std::string& index) {
+                                                     const std::string& index,
+                                                     const std::string& pose_frame) {
   intensity_loop_closure::LoopClosure m;
   m.header = header;
   // The start of the query's sweep (the keyframe's stamp), which the points were deskewed to;
@@ -42,6 +53,12 @@ intensity_loop_closure::LoopClosure toLoopClosureMsg(const LoopClosure& c,
   m.query_session = c.query_session;
   m.match_session = c.match_session;
   m.match_stamp = ros::Time(std::max(0.0, c.match_stamp));
+  m.match_frame_id = c.match_frame_id;
+  m.pose_frame_id = pose_frame;
+  m.query_pose_valid = c.query_pose.has_value();
+  if (c.query_pose) m.query_pose = toPoseMsg(*c.query_pose);
+  m.match_pose_valid = c.match_pose.has_value();
+  if (c.match_pose) m.match_pose = toPoseMsg(*c.match_pose);
   m.score = c.score;
   m.matches = static_cast<uint32_t>(std::max(0, c.matches));
   m.inliers = static_cast<uint32_t>(std::max(0, c.inliers));
@@ -62,11 +79,9 @@ intensity_loop_closure::LoopClosure toLoopClosureMsg(const LoopClosure& c,
   return m;
 }
 
-intensity_loop_closure::LoopClosureArray toLoopClosureArrayMsg(const DetectionResult& r,
-                                                               const std_msgs::Header& header,
-                                                               const std::string& extractor,
-                                                               const std::string& index,
-                                                               double latency_ms) {
+intensity_loop_closure::LoopClosureArray toLoopClosureArrayMsg(
+    const DetectionResult& r, const std_msgs::Header& header, const std::string& extractor,
+    const std::string& index, double latency_ms, const std::string& pose_frame) {
   intensity_loop_closure::LoopClosureArray a;
   a.header = header;
   a.query_id = r.keyframe_id;
@@ -79,7 +94,7 @@ intensity_loop_closure::LoopClosureArray toLoopClosureArrayMsg(const DetectionRe
   a.latency_ms = latency_ms;
   a.closures.reserve(r.loop_closures.size());
   for (const LoopClosure& c : r.loop_closures) {
-    a.closures.push_back(toLoopClosureMsg(c, header, extractor, index));
+    a.closures.push_back(toLoopClosureMsg(c, header, extractor, index, pose_frame));
   }
   return a;
 }

@@ -26,6 +26,7 @@
 #include <pcl_ros/transforms.h>
 #endif
 
+#include "intensity_loop_closure/GetKeyframe.h"
 #include "intensity_loop_closure/GetStatus.h"
 #include "intensity_loop_closure/LoopClosureArray.h"
 #include "intensity_loop_closure/ResetSession.h"
@@ -110,6 +111,8 @@ class LoopClosureNodelet::Impl {
                intensity_loop_closure::ResetSession::Response& res);
   bool onStatus(intensity_loop_closure::GetStatus::Request& req,
                 intensity_loop_closure::GetStatus::Response& res);
+  bool onKeyframe(intensity_loop_closure::GetKeyframe::Request& req,
+                  intensity_loop_closure::GetKeyframe::Response& res);
 
   std::string name_;
   NodeletSettings settings_;
@@ -126,7 +129,7 @@ class LoopClosureNodelet::Impl {
   ros::Publisher closures_pub_, markers_pub_, local_map_pub_;
   std::unique_ptr<image_transport::ImageTransport> image_transport_;
   image_transport::Publisher panorama_pub_, matches_pub_;
-  ros::ServiceServer save_srv_, reset_srv_, status_srv_;
+  ros::ServiceServer save_srv_, reset_srv_, status_srv_, keyframe_srv_;
   std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
   std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
 
@@ -232,6 +235,7 @@ LoopClosureNodelet::Impl::Impl(const std::string& name, ros::NodeHandle nh, ros:
   save_srv_ = mt_nh.advertiseService("save_database", &Impl::onSave, this);
   reset_srv_ = mt_nh.advertiseService("reset_session", &Impl::onReset, this);
   status_srv_ = mt_nh.advertiseService("get_status", &Impl::onStatus, this);
+  keyframe_srv_ = mt_nh.advertiseService("get_keyframe", &Impl::onKeyframe, this);
 
   // process_all: no drops in the transport either (0 = unbounded); the callback only queues.
   const uint32_t transport_queue =
@@ -257,6 +261,7 @@ LoopClosureNodelet::Impl::~Impl() {
   save_srv_.shutdown();
   reset_srv_.shutdown();
   status_srv_.shutdown();
+  keyframe_srv_.shutdown();
   // process_all: the scans already accepted are processed (and their keyframes stored) first.
   const bool drain = settings_.options.queue_policy == QueuePolicy::kProcessAll;
   const std::size_t left = queue_.close(drain);
@@ -444,6 +449,7 @@ void LoopClosureNodelet::Impl::processScan(const QueuedScan& scan) {
   DetectorStatus status;
   {
     std::lock_guard<std::mutex> lock(detector_mutex_);
+    if (detector_->frameId() != msg.header.frame_id) detector_->setFrameId(msg.header.frame_id);
     try {
       if (local_map_) {
         result = detector_->processPanorama(std::move(map_panorama), reference, pose);
@@ -481,8 +487,8 @@ void LoopClosureNodelet::Impl::processScan(const QueuedScan& scan) {
   // velodyne_pointcloud and ilc simulate): a backend takes the keyframe's pose there.
   std_msgs::Header keyframe_header = msg.header;
   keyframe_header.stamp = ros::Time(reference);
-  closures_pub_.publish(
-      toLoopClosureArrayMsg(result, keyframe_header, extractor_name_, index_name_, latency_ms));
+  closures_pub_.publish(toLoopClosureArrayMsg(result, keyframe_header, extractor_name_, index_name_,
+                                              latency_ms, o.fixed_frame));
 
   if (o.publish_panorama && panorama_pub_.getNumSubscribers() > 0) {
     panorama_pub_.publish(
@@ -660,6 +666,28 @@ bool LoopClosureNodelet::Impl::onStatus(intensity_loop_closure::GetStatus::Reque
     t.max_ms = timings_[i].max();
     res.timings.push_back(t);
   }
+  return true;
+}
+
+bool LoopClosureNodelet::Impl::onKeyframe(intensity_loop_closure::GetKeyframe::Request& req,
+                                          intensity_loop_closure::GetKeyframe::Response& res) {
+  std::lock_guard<std::mutex> lock(detector_mutex_);
+  res.keyframes = detector_->size();
+  if (req.id >= detector_->size()) {
+    res.found = false;
+    res.message = "no keyframe " + std::to_string(req.id) + ": the database has " +
+                  std::to_string(detector_->size()) + " keyframes";
+    return true;
+  }
+  const StoredKeyframe& k = detector_->keyframe(req.id);
+  res.found = true;
+  res.session = k.session;
+  res.stamp = ros::Time(std::max(0.0, k.stamp));
+  res.frame_id = k.frame_id;
+  res.pose_frame_id = settings_.options.fixed_frame;
+  res.pose_valid = k.pose.has_value();
+  if (k.pose) res.pose = toPoseMsg(*k.pose);
+  res.message = res.pose_valid ? "" : "the keyframe was recorded without a pose";
   return true;
 }
 

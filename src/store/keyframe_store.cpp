@@ -16,7 +16,8 @@ namespace ilc {
 namespace {
 
 constexpr uint32_t kFeaturesVersion = 1;
-constexpr const char* kSchemaVersion = "3";  // 2: the cloud column, 3: the bev column
+// 2: the cloud column, 3: the bev column, 4: the frame_id column
+constexpr const char* kSchemaVersion = "4";
 
 /// A prepared statement that finalises itself.
 class Statement {
@@ -87,16 +88,18 @@ Eigen::Isometry3d decodePose(const std::vector<uint8_t>& bytes, const std::strin
   return pose;
 }
 
-/// Over every column; an empty (NULL) bev column adds nothing, so rows of schema 2 still match.
+/// Over every column; an empty (NULL) bev or frame_id column adds nothing, so rows of schemas 2
+/// and 3 still match.
 uint32_t rowChecksum(double stamp, int64_t session, const std::vector<uint8_t>& pose,
                      const std::vector<uint8_t>& features, const std::vector<uint8_t>& cloud,
-                     const std::vector<uint8_t>& bev) {
+                     const std::vector<uint8_t>& bev, const std::string& frame_id) {
   uint32_t crc = crc32(&stamp, sizeof(stamp));
   crc = crc32(&session, sizeof(session), crc);
   crc = crc32(pose.data(), pose.size(), crc);
   crc = crc32(features.data(), features.size(), crc);
   crc = crc32(cloud.data(), cloud.size(), crc);
-  return crc32(bev.data(), bev.size(), crc);
+  crc = crc32(bev.data(), bev.size(), crc);
+  return crc32(frame_id.data(), frame_id.size(), crc);
 }
 
 /// The checksum that builds before schema 3 wrote: their CRC restarted from 0 at every empty
@@ -272,7 +275,7 @@ KeyframeStore::KeyframeStore(const std::string& directory, const StoreShape& sha
       exec(
           "CREATE TABLE IF NOT EXISTS keyframes(id INTEGER PRIMARY KEY, session INTEGER NOT NULL,"
           " stamp REAL NOT NULL, pose BLOB, features BLOB NOT NULL, checksum INTEGER NOT NULL,"
-          " cloud BLOB, bev BLOB)");
+          " cloud BLOB, bev BLOB, frame_id TEXT)");
     }
     StoreShape stored;
     {
@@ -294,21 +297,25 @@ KeyframeStore::KeyframeStore(const std::string& directory, const StoreShape& sha
       exec("COMMIT");
       stored = record;
     } else {
-      if (stored["schema_version"] == "2") {
-        // Schema 2 lacks the bev column: a writer adds it (its rows keep NULL there), a
-        // reader reads NULL for it.
+      const std::string version = stored["schema_version"];
+      if (version == "2" || version == "3") {
+        // Schema 2 lacks the bev and frame_id columns, schema 3 frame_id: a writer adds them
+        // (its rows keep NULL there), a reader reads NULL for them.
         if (mode == Mode::kReadWrite) {
           exec("BEGIN IMMEDIATE");
-          exec("ALTER TABLE keyframes ADD COLUMN bev BLOB");
-          exec("UPDATE meta SET value = '3' WHERE key = 'schema_version'");
+          if (version == "2") exec("ALTER TABLE keyframes ADD COLUMN bev BLOB");
+          exec("ALTER TABLE keyframes ADD COLUMN frame_id TEXT");
+          exec(std::string("UPDATE meta SET value = '") + kSchemaVersion +
+               "' WHERE key = 'schema_version'");
           exec("COMMIT");
           stored["schema_version"] = kSchemaVersion;
         } else {
-          bev_column_ = "NULL";
+          if (version == "2") bev_column_ = "NULL";
+          frame_column_ = "NULL";
         }
-      } else if (stored["schema_version"] != kSchemaVersion) {
-        throw StoreError(what() + " has schema version '" + stored["schema_version"] +
-                         "'; this build reads 2 and " + kSchemaVersion);
+      } else if (version != kSchemaVersion) {
+        throw StoreError(what() + " has schema version '" + version + "'; this build reads 2 to " +
+                         kSchemaVersion);
       }
       for (const auto& kv : shape) {
         const auto it = stored.find(kv.first);
@@ -395,8 +402,8 @@ uint64_t KeyframeStore::add(Keyframe& keyframe) {
   const std::vector<uint8_t> pose =
       keyframe.pose ? encodePose(*keyframe.pose) : std::vector<uint8_t>();
   Statement s(db_,
-              "INSERT INTO keyframes(id, session, stamp, pose, features, checksum, cloud, bev) "
-              "VALUES(?, ?, ?, ?, ?, ?, ?, ?)");
+              "INSERT INTO keyframes(id, session, stamp, pose, features, checksum, cloud, bev, "
+              "frame_id) VALUES(?, ?, ?, ?, ?, ?, ?, ?, ?)");
   s.bind(1, static_cast<int64_t>(keyframe.id));
   s.bind(2, static_cast<int64_t>(session_));
   s.bind(3, keyframe.stamp);
@@ -409,8 +416,8 @@ uint64_t KeyframeStore::add(Keyframe& keyframe) {
   const std::vector<uint8_t> cloud = encodeCloud(keyframe.cloud);
   const std::vector<uint8_t> bev =
       keyframe.bev ? encodeBevFeatures(*keyframe.bev) : std::vector<uint8_t>();
-  s.bind(6,
-         static_cast<int64_t>(rowChecksum(keyframe.stamp, session_, pose, features, cloud, bev)));
+  s.bind(6, static_cast<int64_t>(rowChecksum(keyframe.stamp, session_, pose, features, cloud, bev,
+                                             keyframe.frame_id)));
   if (cloud.empty()) {
     s.bindNull(7);
   } else {
@@ -420,6 +427,11 @@ uint64_t KeyframeStore::add(Keyframe& keyframe) {
     s.bindBlob(8, bev);
   } else {
     s.bindNull(8);
+  }
+  if (keyframe.frame_id.empty()) {
+    s.bindNull(9);
+  } else {
+    s.bind(9, keyframe.frame_id);
   }
   try {
     s.step();  // autocommit: one transaction, durable when step() returns
@@ -477,9 +489,10 @@ Keyframe rowToKeyframe(const Statement& s, const std::string& what) {
   const std::vector<uint8_t> cloud = s.isNull(6) ? std::vector<uint8_t>() : s.blob(6);
   const bool has_bev = !s.isNull(7);
   const std::vector<uint8_t> bev = has_bev ? s.blob(7) : std::vector<uint8_t>();
+  k.frame_id = s.isNull(8) ? std::string() : s.text(8);
   const std::string name = what + " keyframe " + std::to_string(k.id);
   const auto session = static_cast<int64_t>(k.session);
-  if (rowChecksum(k.stamp, session, pose, features, cloud, bev) != stored &&
+  if (rowChecksum(k.stamp, session, pose, features, cloud, bev, k.frame_id) != stored &&
       (has_bev || legacyRowChecksum(k.stamp, session, pose, features, cloud) != stored)) {
     throw StoreError(name + ": checksum mismatch (corrupted)");
   }
@@ -498,7 +511,7 @@ Keyframe rowToKeyframe(const Statement& s, const std::string& what) {
 
 Keyframe KeyframeStore::get(uint64_t id) const {
   Statement s(db_, "SELECT id, session, stamp, pose, features, checksum, cloud, " + bev_column_ +
-                       " FROM keyframes WHERE id = ?");
+                       ", " + frame_column_ + " FROM keyframes WHERE id = ?");
   s.bind(1, static_cast<int64_t>(id));
   if (!s.step()) throw StoreError(what() + " has no keyframe " + std::to_string(id));
   return rowToKeyframe(s, what());
@@ -507,7 +520,7 @@ Keyframe KeyframeStore::get(uint64_t id) const {
 void KeyframeStore::forEach(uint64_t first,
                             const std::function<void(const Keyframe&)>& visit) const {
   Statement s(db_, "SELECT id, session, stamp, pose, features, checksum, cloud, " + bev_column_ +
-                       " FROM keyframes WHERE id >= ? ORDER BY id");
+                       ", " + frame_column_ + " FROM keyframes WHERE id >= ? ORDER BY id");
   s.bind(1, static_cast<int64_t>(first));
   while (s.step()) visit(rowToKeyframe(s, what()));
 }
@@ -528,7 +541,7 @@ StoreReport KeyframeStore::verify() const {
   }
   uint64_t expected = 0;
   Statement s(db_, "SELECT id, session, stamp, pose, features, checksum, cloud, " + bev_column_ +
-                       " FROM keyframes ORDER BY id");
+                       ", " + frame_column_ + " FROM keyframes ORDER BY id");
   while (s.step()) {
     const auto id = static_cast<uint64_t>(s.integer(0));
     if (id != expected) {

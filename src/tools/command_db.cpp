@@ -1,13 +1,18 @@
 /// `ilc db info DIR` and `ilc db verify DIR`: what a loop-closure database holds, and whether
 /// it is consistent (SQLite integrity, keyframe checksums, id continuity, index snapshot against
-/// a rebuild from the keyframes).
+/// a rebuild from the keyframes). `ilc db export DIR --tum F --csv F`: the keyframes' stamps,
+/// frames and poses, for a backend or a session that localises against a saved map.
+#include <iomanip>
 #include <iostream>
 #include <memory>
+#include <sstream>
 
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "intensity_loop_closure/common/binary_io.h"
 #include "intensity_loop_closure/detector/loop_detector.h"
+#include "intensity_loop_closure/sim/sim_output.h"
 
 namespace ilc {
 namespace tools {
@@ -91,6 +96,91 @@ void addDbSubcommand(CLI::App* db, const std::string& name, const std::string& h
   });
 }
 
+struct ExportOptions {
+  std::string dir;
+  std::string tum;
+  std::string csv;
+  uint32_t session = 0;
+};
+
+/// What `ilc db export` wrote.
+struct ExportCounts {
+  std::size_t keyframes = 0;  ///< of the selected session(s)
+  std::size_t with_pose = 0;  ///< of those, with a pose (the TUM file's lines)
+  std::size_t skipped = 0;    ///< of other sessions
+};
+
+ExportCounts exportKeyframes(const ExportOptions& o) {
+  const KeyframeStore store(o.dir, StoreShape{}, KeyframeStore::Mode::kReadOnly);
+  if (o.session > 0) {
+    bool known = false;
+    for (const SessionSummary& s : store.sessions()) known = known || s.id == o.session;
+    if (!known) {
+      throw std::invalid_argument("database '" + o.dir + "' has no session " +
+                                  std::to_string(o.session));
+    }
+  }
+  ExportCounts counts;
+  std::vector<double> stamps;
+  std::vector<Eigen::Isometry3d> poses;
+  std::ostringstream csv;
+  csv << "id,session,stamp,frame_id,pose_valid,x,y,z,qx,qy,qz,qw\n" << std::setprecision(9);
+  store.forEach(0, [&](const Keyframe& k) {
+    if (o.session > 0 && k.session != o.session) {
+      ++counts.skipped;
+      return;
+    }
+    ++counts.keyframes;
+    csv << k.id << ',' << k.session << ',' << std::fixed << std::setprecision(6) << k.stamp
+        << std::defaultfloat << std::setprecision(9) << ',' << k.frame_id << ','
+        << (k.pose ? 1 : 0);
+    if (k.pose) {
+      ++counts.with_pose;
+      stamps.push_back(k.stamp);
+      poses.push_back(*k.pose);
+      const Eigen::Vector3d t = k.pose->translation();
+      const Eigen::Quaterniond q(k.pose->linear());
+      csv << ',' << t.x() << ',' << t.y() << ',' << t.z() << ',' << q.x() << ',' << q.y() << ','
+          << q.z() << ',' << q.w() << '\n';
+    } else {
+      csv << ",,,,,,,\n";
+    }
+  });
+  if (!o.tum.empty()) writeTumPoses(o.tum, stamps, poses);
+  if (!o.csv.empty()) {
+    const std::string text = csv.str();
+    writeFileAtomic(o.csv, std::vector<uint8_t>(text.begin(), text.end()));
+  }
+  return counts;
+}
+
+void addExportSubcommand(CLI::App* db) {
+  auto o = std::make_shared<ExportOptions>();
+  CLI::App* cmd = db->add_subcommand(
+      "export",
+      "Write the keyframes' stamps and poses: a TUM trajectory (keyframes with a pose) and a CSV "
+      "of every keyframe (id, session, stamp, frame, pose)");
+  cmd->add_option("dir", o->dir, "Database directory")->required();
+  cmd->add_option("--tum", o->tum, "TUM file: 'stamp x y z qx qy qz qw' per keyframe with a pose");
+  cmd->add_option("--csv", o->csv,
+                  "CSV file: id,session,stamp,frame_id,pose_valid,x,y,z,qx,qy,qz,qw per keyframe");
+  cmd->add_option("--session", o->session, "Only this session's keyframes (1-based)")
+      ->check(CLI::PositiveNumber);
+  cmd->callback([o]() {
+    if (o->tum.empty() && o->csv.empty()) {
+      throw CLI::ValidationError("--tum / --csv", "give at least one output file");
+    }
+    const ExportCounts c = exportKeyframes(*o);
+    std::cout << "exported " << c.keyframes << " keyframes (" << c.with_pose << " with a pose"
+              << (c.skipped > 0 ? ", " + std::to_string(c.skipped) + " of other sessions left out"
+                                : std::string())
+              << ")";
+    if (!o->tum.empty()) std::cout << " to " << o->tum;
+    if (!o->csv.empty()) std::cout << (o->tum.empty() ? " to " : " and ") << o->csv;
+    std::cout << "\n";
+  });
+}
+
 }  // namespace
 
 void addDbCommand(CLI::App& app) {
@@ -101,6 +191,7 @@ void addDbCommand(CLI::App& app) {
                   "Integrity check: SQLite, keyframe checksums, ids, index snapshot vs rebuild "
                   "(exit status 2 when a problem is found)",
                   true);
+  addExportSubcommand(db);
 }
 
 }  // namespace tools

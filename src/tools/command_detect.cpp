@@ -193,6 +193,7 @@ void runDetect(DetectOptions o) {
     std::optional<Eigen::Isometry3d> pose;
     if (!odometry.empty()) pose = associatePose(odometry, stamp, o.stamp_tolerance, association);
     ++scans;
+    if (detector->frameId() != scan.frame_id) detector->setFrameId(scan.frame_id);
     DetectionResult r;
     try {
       if (local_map->enabled()) {

@@ -22,7 +22,7 @@ void addSimulateCommand(CLI::App& app);
 /// @brief `ilc match A B [--config F] [--json]`.
 void addMatchCommand(CLI::App& app);
 
-/// @brief `ilc db info|verify DIR [--json]`.
+/// @brief `ilc db info|verify DIR [--json]`, `ilc db export DIR [--tum F] [--csv F] [--session N]`.
 void addDbCommand(CLI::App& app);
 
 /// @brief `ilc detect INPUT [--config F] [--database DB] [--odometry TUM] --out DIR`.

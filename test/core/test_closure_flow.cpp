@@ -9,6 +9,7 @@
 #include <cmath>
 #include <vector>
 
+#include "command.h"
 #include "intensity_loop_closure/detector/loop_detector.h"
 #include "intensity_loop_closure/eval/detector_evaluation.h"
 #include "test_data.h"
@@ -256,6 +257,69 @@ TEST_F(ClosureFlowTest, OneClosurePerPlaceByPosesOrByIds) {
   ASSERT_GE(accepted(i), 2U);
   EXPECT_EQ(i.loop_closures.size(), 1U);
   EXPECT_EQ(i.closures_suppressed, accepted(i) - 1);
+}
+
+/// Issue 20, item 5: a closure says in which frame its match keyframe was recorded and where
+/// both keyframes were, also for a match stored by an earlier run and for a handed-on closure.
+TEST_F(ClosureFlowTest, ClosuresCarryTheKeyframesPosesAndFrameAcrossARestart) {
+  LoopDetectorConfig config = kittiConfig();
+  config.max_closures_per_scan = 1;
+  config.database_dir = test::makeTempDir("ilc_closure_poses");
+  {
+    LoopDetector first(config);
+    first.setFrameId("velodyne");
+    build(first, true);
+    EXPECT_EQ(first.keyframe(2).frame_id, "velodyne");
+  }
+  config.keyframe.min_distance = 3.0;
+  config.keyframe.max_closures = 0;  // the keyframe's own closure does not use up the hand-on
+  LoopDetector second(config);       // session 2, from the database
+  ASSERT_EQ(second.size(), 6U);
+  EXPECT_EQ(second.keyframe(1).frame_id, "velodyne");
+  ASSERT_TRUE(second.keyframe(1).pose.has_value());
+  second.setFrameId("os_sensor");
+  const Eigen::Isometry3d at = poseXYYaw(1.3, 0.4, 20.0);
+  const DetectionResult r = revisit(second, 10.0);
+  ASSERT_TRUE(r.keyframe);  // the first scan of a session
+  ASSERT_EQ(r.loop_closures.size(), 1U) << "accepted " << accepted(r);
+  const LoopClosure& c = r.loop_closures[0];
+  ASSERT_LT(c.match_id, 4U);  // a keyframe of the place
+  EXPECT_EQ(c.match_session, 1U);
+  EXPECT_EQ(c.query_session, 2U);
+  EXPECT_EQ(c.match_frame_id, "velodyne");
+  ASSERT_TRUE(c.match_pose.has_value());
+  ASSERT_TRUE(c.query_pose.has_value());
+  EXPECT_TRUE(c.match_pose->isApprox(poseXYYaw(static_cast<double>(c.match_id), 0, 0), 1e-9));
+  EXPECT_TRUE(c.query_pose->isApprox(at, 1e-9));
+  // The two poses and the verified transform agree (the poses are the truth here).
+  const Eigen::Isometry3d relative = c.match_pose->inverse() * *c.query_pose;
+  const double error = (relative.translation() - c.transform.translation()).norm();
+  std::cout << "closure to keyframe " << c.match_id << ": transform vs the poses' " << error
+            << " m (bound 0.15 m)\n";
+  EXPECT_LT(error, 0.15);
+  EXPECT_EQ(second.keyframe(r.keyframe_id).frame_id, "os_sensor");
+
+  // 0.5 m on, not a keyframe: the closure is handed on to the revisit's keyframe, and so is its
+  // query pose.
+  const DetectionResult h = revisit(second, 10.1, true, 1.8);
+  ASSERT_FALSE(h.keyframe);
+  ASSERT_EQ(h.loop_closures.size(), 1U) << "accepted " << accepted(h);
+  EXPECT_TRUE(h.loop_closures[0].handed_on);
+  EXPECT_EQ(h.loop_closures[0].query_id, r.keyframe_id);
+  ASSERT_TRUE(h.loop_closures[0].query_pose.has_value());
+  EXPECT_TRUE(h.loop_closures[0].query_pose->isApprox(at, 1e-9));
+  EXPECT_EQ(h.loop_closures[0].match_frame_id, "velodyne");
+
+  // Without poses, none is claimed.
+  LoopDetectorConfig memory = kittiConfig();
+  memory.max_closures_per_scan = 1;
+  LoopDetector bare(memory);
+  build(bare, false);
+  const DetectionResult b = revisit(bare, 10.0, false);
+  ASSERT_EQ(b.loop_closures.size(), 1U);
+  EXPECT_FALSE(b.loop_closures[0].query_pose.has_value());
+  EXPECT_FALSE(b.loop_closures[0].match_pose.has_value());
+  EXPECT_EQ(b.loop_closures[0].match_frame_id, "");
 }
 
 TEST_F(ClosureFlowTest, AMinimumTimeBetweenTwoClosuresToOnePlace) {

@@ -30,6 +30,7 @@ Keyframe makeKeyframe(int n, uint32_t seed, bool with_pose) {
     p.translate(Eigen::Vector3d(seed, -2.0, 0.5));
     p.rotate(Eigen::AngleAxisd(0.3 * seed, Eigen::Vector3d::UnitZ()));
     k.pose = p;
+    k.frame_id = "os_sensor";
     for (int i = 0; i < 50; ++i) {
       k.cloud.emplace_back(static_cast<float>(i), 0.5f * static_cast<float>(seed), -1.0f);
     }
@@ -59,6 +60,7 @@ void expectSame(const Keyframe& a, const Keyframe& b) {
   EXPECT_EQ(a.cloud, b.cloud);
   EXPECT_EQ(a.session, b.session);
   EXPECT_EQ(a.stamp, b.stamp);
+  EXPECT_EQ(a.frame_id, b.frame_id);
   ASSERT_EQ(a.pose.has_value(), b.pose.has_value());
   if (a.pose) {
     EXPECT_TRUE(a.pose->isApprox(*b.pose, 1e-12));
@@ -307,40 +309,70 @@ TEST(KeyframeStore, StoresBirdsEyeFeaturesAndChecksThem) {
   EXPECT_EQ(store.verify().problems.size(), 1U);
 }
 
-TEST(KeyframeStore, ADatabaseOfSchemaTwoIsReadAndAWriterUpgradesIt) {
-  const std::string dir = tempDir();
+std::string schemaVersion(const std::string& dir) {
+  sqlite3* db = nullptr;
+  EXPECT_EQ(sqlite3_open((dir + "/" + KeyframeStore::kFileName).c_str(), &db), SQLITE_OK);
+  sqlite3_stmt* st = nullptr;
+  EXPECT_EQ(sqlite3_prepare_v2(db, "SELECT value FROM meta WHERE key = 'schema_version'", -1, &st,
+                               nullptr),
+            SQLITE_OK);
+  EXPECT_EQ(sqlite3_step(st), SQLITE_ROW);
+  const std::string version = reinterpret_cast<const char*>(sqlite3_column_text(st, 0));
+  sqlite3_finalize(st);
+  sqlite3_close(db);
+  return version;
+}
+
+/// Rewrites the keyframes table of the database in @p dir as an older schema made it: the
+/// columns up to cloud, then @p more_columns (e.g. ", bev"), schema @p version, and @p extra_sql
+/// after it. The table is rebuilt (DROP COLUMN needs SQLite 3.35).
+bool rewriteAsSchema(const std::string& dir, const std::string& version,
+                     const std::string& more_columns, const std::string& extra_sql) {
+  const std::string columns = "id, session, stamp, pose, features, checksum, cloud" + more_columns;
+  const std::string sql =
+      "CREATE TABLE old(id INTEGER PRIMARY KEY, session INTEGER NOT NULL, stamp REAL NOT NULL,"
+      " pose BLOB, features BLOB NOT NULL, checksum INTEGER NOT NULL, cloud BLOB" +
+      (more_columns.empty() ? std::string() : more_columns + " BLOB") +
+      "); INSERT INTO old SELECT " + columns +
+      " FROM keyframes; DROP TABLE keyframes; ALTER TABLE old RENAME TO keyframes;"
+      " UPDATE meta SET value = '" +
+      version + "' WHERE key = 'schema_version'; " + extra_sql;
+  sqlite3* db = nullptr;
+  if (sqlite3_open((dir + "/" + KeyframeStore::kFileName).c_str(), &db) != SQLITE_OK) return false;
+  const bool ok = sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr) == SQLITE_OK;
+  sqlite3_close(db);
+  return ok;
+}
+
+/// Writes a keyframe with pose and cloud (no frame id: older schemas have none) and one
+/// without, rewrites the file as schema @p version (rewriteAsSchema()), and checks that a reader
+/// reads both as written and leaves the file as it is. Returns the first.
+Keyframe writeOldDatabase(const std::string& dir, const std::string& version,
+                          const std::string& more_columns, const std::string& extra_sql) {
   Keyframe old = makeKeyframe(15, 5, true);
+  old.frame_id.clear();
   Keyframe plain = makeKeyframe(9, 8, false);  // no pose, no cloud
   {
     KeyframeStore store(dir, kShape);
     store.add(old);
     store.add(plain);
   }
-  {  // what a build before the bev column made: schema 2, no bev column
-    sqlite3* db = nullptr;
-    ASSERT_EQ(sqlite3_open((dir + "/" + KeyframeStore::kFileName).c_str(), &db), SQLITE_OK);
-    ASSERT_EQ(sqlite3_exec(db,
-                           // (the table of schema 2, rebuilt: DROP COLUMN needs SQLite 3.35)
-                           "CREATE TABLE old(id INTEGER PRIMARY KEY, session INTEGER NOT NULL,"
-                           " stamp REAL NOT NULL, pose BLOB, features BLOB NOT NULL,"
-                           " checksum INTEGER NOT NULL, cloud BLOB);"
-                           "INSERT INTO old SELECT id, session, stamp, pose, features, checksum,"
-                           " cloud FROM keyframes; DROP TABLE keyframes;"
-                           "ALTER TABLE old RENAME TO keyframes;"
-                           "UPDATE meta SET value = '2' WHERE key = 'schema_version';"
-                           // the checksum those builds gave a row without a cloud
-                           "UPDATE keyframes SET checksum = 0 WHERE id = 1",
-                           nullptr, nullptr, nullptr),
-              SQLITE_OK);
-    sqlite3_close(db);
-  }
-  {
-    KeyframeStore reader(dir, kShape, KeyframeStore::Mode::kReadOnly);
-    expectSame(reader.get(0), old);
-    expectSame(reader.get(1), plain);
-    EXPECT_FALSE(reader.get(0).bev.has_value());
-    EXPECT_TRUE(reader.verify().problems.empty());
-  }
+  EXPECT_TRUE(rewriteAsSchema(dir, version, more_columns, extra_sql));
+  KeyframeStore reader(dir, kShape, KeyframeStore::Mode::kReadOnly);
+  expectSame(reader.get(0), old);
+  expectSame(reader.get(1), plain);
+  EXPECT_FALSE(reader.get(0).bev.has_value());
+  EXPECT_TRUE(reader.verify().problems.empty());
+  EXPECT_EQ(schemaVersion(dir), version);
+  return old;
+}
+
+TEST(KeyframeStore, ADatabaseOfSchemaTwoIsReadAndAWriterUpgradesIt) {
+  const std::string dir = tempDir();
+  // What a build before the bev column made: schema 2, no bev column, and the checksum those
+  // builds gave a row without a cloud.
+  const Keyframe old =
+      writeOldDatabase(dir, "2", "", "UPDATE keyframes SET checksum = 0 WHERE id = 1");
   {
     KeyframeStore writer(dir, kShape);
     expectSame(writer.get(0), old);
@@ -352,16 +384,43 @@ TEST(KeyframeStore, ADatabaseOfSchemaTwoIsReadAndAWriterUpgradesIt) {
   EXPECT_TRUE(again.verify().problems.empty());
   ASSERT_TRUE(again.get(2).bev.has_value());
   EXPECT_EQ(again.get(2).bev->size(), 10U);
-  sqlite3* db = nullptr;
-  ASSERT_EQ(sqlite3_open((dir + "/" + KeyframeStore::kFileName).c_str(), &db), SQLITE_OK);
-  sqlite3_stmt* st = nullptr;
-  ASSERT_EQ(sqlite3_prepare_v2(db, "SELECT value FROM meta WHERE key = 'schema_version'", -1, &st,
-                               nullptr),
-            SQLITE_OK);
-  ASSERT_EQ(sqlite3_step(st), SQLITE_ROW);
-  EXPECT_STREQ(reinterpret_cast<const char*>(sqlite3_column_text(st, 0)), "3");
-  sqlite3_finalize(st);
-  sqlite3_close(db);
+  EXPECT_EQ(schemaVersion(dir), "4");
+}
+
+TEST(KeyframeStore, ADatabaseOfSchemaThreeIsReadAndAWriterAddsTheFrameColumn) {
+  const std::string dir = tempDir();
+  // What a build before the frame_id column made: schema 3.
+  const Keyframe old = writeOldDatabase(dir, "3", ", bev", "");
+  {
+    KeyframeStore writer(dir, kShape);
+    expectSame(writer.get(0), old);
+    Keyframe k = makeKeyframe(8, 6, true);
+    ASSERT_EQ(k.frame_id, "os_sensor");
+    EXPECT_EQ(writer.add(k), 2U);
+  }
+  EXPECT_EQ(schemaVersion(dir), "4");
+  KeyframeStore again(dir, kShape, KeyframeStore::Mode::kReadOnly);
+  EXPECT_TRUE(again.verify().problems.empty());
+  EXPECT_EQ(again.get(0).frame_id, "");
+  EXPECT_EQ(again.get(2).frame_id, "os_sensor");
+}
+
+TEST(KeyframeStore, TheFrameIdIsCoveredByTheChecksum) {
+  const std::string dir = tempDir();
+  KeyframeStore store(dir, kShape);
+  Keyframe k = makeKeyframe(10, 3, true);
+  store.add(k);
+  ASSERT_EQ(store.get(0).frame_id, "os_sensor");
+  {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open((dir + "/" + KeyframeStore::kFileName).c_str(), &db), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(db, "UPDATE keyframes SET frame_id = 'os_sensoR' WHERE id = 0", nullptr,
+                           nullptr, nullptr),
+              SQLITE_OK);
+    sqlite3_close(db);
+  }
+  EXPECT_THROW(store.get(0), StoreError);
+  EXPECT_EQ(store.verify().problems.size(), 1U);
 }
 
 TEST(FeaturesEncoding, RejectsTruncatedBytes) {

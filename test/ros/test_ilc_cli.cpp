@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -311,6 +312,85 @@ TEST(IlcCli, DbInfoAndVerifyReportADatabaseAndItsDamage) {
   run = ilc("db info /nonexistent/db");
   EXPECT_EQ(run.status, 1);
   EXPECT_NE(run.out.find("'/nonexistent/db' does not exist"), std::string::npos) << run.out;
+}
+
+/// Issue 20, item 5: a keyframe's pose is retrievable after the run, for a backend or for a
+/// read-only session that localises against the saved map.
+TEST(IlcCli, DbExportWritesEveryKeyframesStampFrameAndPose) {
+  ILC_SHARED_DATA_OR_SKIP(data);
+  const std::string dir = ilc::test::makeTempDir("ilc_cli_db_export");
+  const auto poseAt = [](int frame) {
+    Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
+    p.rotate(Eigen::AngleAxisd(0.1 * frame, Eigen::Vector3d::UnitZ()));
+    p.pretranslate(Eigen::Vector3d(1.5 * frame, -0.25 * frame, 0.1));
+    return p;
+  };
+  ilc::LoopDetectorConfig config;
+  config.projection = ilc::test::sensorPreset("hdl64e");
+  config.database_dir = dir;
+  config.exclusion_window = 1;
+  {
+    ilc::LoopDetector detector(config);
+    detector.setFrameId("velodyne");
+    for (const int frame : {0, 1, 2}) {
+      const std::optional<Eigen::Isometry3d> pose =
+          frame == 1 ? std::nullopt : std::optional(poseAt(frame));  // frame 1: no tf
+      detector.process(ilc::test::loadKittiScan(frame).view(), 100.0 + frame, pose);
+    }
+  }
+  {
+    ilc::LoopDetector detector(config);  // session 2
+    detector.setFrameId("os_sensor");
+    detector.process(ilc::test::loadKittiScan(3).view(), 200.0, poseAt(3));
+  }
+  Result run = ilc("db export " + dir + " --tum " + dir + "/k.tum --csv " + dir + "/k.csv");
+  ASSERT_EQ(run.status, 0) << run.out;
+  EXPECT_NE(run.out.find("exported 4 keyframes (3 with a pose)"), std::string::npos) << run.out;
+  std::vector<std::vector<double>> tum;
+  {
+    std::ifstream in(dir + "/k.tum");
+    std::string line;
+    while (std::getline(in, line)) {
+      if (line.empty() || line[0] == '#') continue;
+      std::istringstream fields(line);
+      std::vector<double> v(8);
+      for (double& x : v) fields >> x;
+      ASSERT_FALSE(fields.fail()) << line;
+      tum.push_back(v);
+    }
+  }
+  ASSERT_EQ(tum.size(), 3U);
+  const int frames[] = {0, 2, 3};
+  const double stamps[] = {100.0, 102.0, 200.0};
+  for (std::size_t i = 0; i < 3; ++i) {
+    const Eigen::Isometry3d truth = poseAt(frames[i]);
+    EXPECT_NEAR(tum[i][0], stamps[i], 1e-6);
+    EXPECT_NEAR(tum[i][1], truth.translation().x(), 1e-6);
+    EXPECT_NEAR(tum[i][2], truth.translation().y(), 1e-6);
+    EXPECT_NEAR(tum[i][3], truth.translation().z(), 1e-6);
+    const Eigen::Quaterniond q(tum[i][7], tum[i][4], tum[i][5], tum[i][6]);
+    EXPECT_NEAR(q.angularDistance(Eigen::Quaterniond(truth.linear())), 0.0, 1e-6);
+  }
+  std::ifstream csv(dir + "/k.csv");
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(csv, line);) lines.push_back(line);
+  ASSERT_EQ(lines.size(), 5U);
+  EXPECT_EQ(lines[0], "id,session,stamp,frame_id,pose_valid,x,y,z,qx,qy,qz,qw");
+  EXPECT_EQ(lines[2], "1,1,101.000000,velodyne,0,,,,,,,");
+  EXPECT_EQ(lines[4].rfind("3,2,200.000000,os_sensor,1,4.5,-0.75,0.1,", 0), 0U) << lines[4];
+
+  run = ilc("db export " + dir + " --session 2 --tum " + dir + "/s2.tum");
+  ASSERT_EQ(run.status, 0) << run.out;
+  EXPECT_NE(run.out.find("exported 1 keyframes (1 with a pose, 3 of other sessions left out)"),
+            std::string::npos)
+      << run.out;
+  run = ilc("db export " + dir + " --session 5 --tum " + dir + "/s5.tum");
+  EXPECT_EQ(run.status, 1);
+  EXPECT_NE(run.out.find("has no session 5"), std::string::npos) << run.out;
+  run = ilc("db export " + dir);
+  EXPECT_NE(run.status, 0);
+  EXPECT_NE(run.out.find("give at least one output file"), std::string::npos) << run.out;
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -1,6 +1,8 @@
 // Detector results as messages: ids, stamps, transform (same convention), covariance layout.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "intensity_loop_closure/ros/loop_closure_messages.h"
 
 namespace ilc {
@@ -44,6 +46,11 @@ TEST(LoopClosureMessages, ArrayCarriesEveryField) {
   c.icp_refined = true;
   c.icp_fitness = 0.012;
   c.transform.translation() = Eigen::Vector3d(0.5, 0.1, 0.0);
+  c.match_frame_id = "velodyne";
+  Eigen::Isometry3d match_pose = Eigen::Isometry3d::Identity();
+  match_pose.rotate(Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()));
+  match_pose.pretranslate(Eigen::Vector3d(10.0, -3.0, 0.5));
+  c.match_pose = match_pose;  // the query's pose unknown (no tf at its stamp)
   for (int i = 0; i < 6; ++i) {
     for (int j = 0; j < 6; ++j) c.covariance(i, j) = 10 * i + j;
   }
@@ -51,7 +58,7 @@ TEST(LoopClosureMessages, ArrayCarriesEveryField) {
   std_msgs::Header h;
   h.frame_id = "os_sensor";
   h.stamp = ros::Time(1600000004.2);
-  const auto a = toLoopClosureArrayMsg(r, h, "orb", "hbst", 12.5);
+  const auto a = toLoopClosureArrayMsg(r, h, "orb", "hbst", 12.5, "odom");
   EXPECT_EQ(a.header.frame_id, "os_sensor");
   EXPECT_EQ(a.query_id, 42U);
   EXPECT_EQ(a.query_session, 2U);
@@ -79,6 +86,14 @@ TEST(LoopClosureMessages, ArrayCarriesEveryField) {
   EXPECT_DOUBLE_EQ(m.covariance[6 * 2 + 3], 23.0);  // row-major
   EXPECT_EQ(m.extractor, "orb");
   EXPECT_EQ(m.index, "hbst");
+  EXPECT_EQ(m.match_frame_id, "velodyne");
+  EXPECT_EQ(m.pose_frame_id, "odom");
+  EXPECT_FALSE(m.query_pose_valid);
+  ASSERT_TRUE(m.match_pose_valid);
+  EXPECT_DOUBLE_EQ(m.match_pose.position.x, 10.0);
+  EXPECT_DOUBLE_EQ(m.match_pose.position.z, 0.5);
+  EXPECT_NEAR(m.match_pose.orientation.z, std::sin(0.2), 1e-12);
+  EXPECT_NEAR(m.match_pose.orientation.w, std::cos(0.2), 1e-12);
 }
 
 }  // namespace

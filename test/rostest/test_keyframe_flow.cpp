@@ -3,9 +3,11 @@
 // scan is queried and published, no scan publishes more than one closure, every closure joins
 // two keyframes (a closure of a scan that is not one is handed on to the last keyframe, with
 // that keyframe's id, stamp and transform), the transforms are right against the ground truth,
-// and get_status counts what was handed on and left out.
+// and get_status counts what was handed on and left out. Each closure carries the match's
+// frame and both keyframes' poses in odom (tf), and get_keyframe returns every keyframe's.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <map>
 #include <string>
@@ -13,6 +15,7 @@
 
 #include <ros/ros.h>
 
+#include "intensity_loop_closure/GetKeyframe.h"
 #include "intensity_loop_closure/GetStatus.h"
 #include "intensity_loop_closure/LoopClosureArray.h"
 #include "revisit_bags.h"
@@ -24,6 +27,19 @@ namespace test {
 namespace {
 
 constexpr std::size_t kExclusionWindow = 20;  // as in keyframe_flow.test
+
+/// Metres and degrees between a pose in a message and the truth: tf carries the truth at the
+/// scans' stamps, so only rounding separates them.
+constexpr double kPoseTolerance = 1e-3;
+
+void expectPose(const geometry_msgs::Pose& m, const Eigen::Isometry3d& truth,
+                const std::string& what) {
+  const Eigen::Vector3d t(m.position.x, m.position.y, m.position.z);
+  const Eigen::Quaterniond q(m.orientation.w, m.orientation.x, m.orientation.y, m.orientation.z);
+  EXPECT_LT((t - truth.translation()).norm(), kPoseTolerance) << what;
+  EXPECT_LT(q.angularDistance(Eigen::Quaterniond(truth.linear())) * 180.0 / M_PI, kPoseTolerance)
+      << what;
+}
 
 /// What one nodelet published for the played scans, checked as the test's header says.
 struct FlowCounts {
@@ -81,9 +97,48 @@ FlowCounts checkFlow(const std::vector<intensity_loop_closure::LoopClosureArray:
       continue;
     }
     checkClosure(c, keyframes, last_keyframe[i - kExclusionWindow], bestClosureTolerance());
+    // What a backend needs to place the edge: both keyframes' poses in odom (the query's is the
+    // keyframe's it was handed to) and the match's sensor frame.
+    EXPECT_EQ(c.pose_frame_id, "odom");
+    EXPECT_EQ(c.match_frame_id, r[i]->header.frame_id);
+    EXPECT_FALSE(c.match_frame_id.empty());
+    EXPECT_TRUE(c.query_pose_valid && c.match_pose_valid) << "scan " << i;
+    if (c.query_id < keyframes.poses.size() && c.match_id < keyframes.poses.size()) {
+      expectPose(c.query_pose, keyframes.poses[c.query_id],
+                 "query pose, scan " + std::to_string(i));
+      expectPose(c.match_pose, keyframes.poses[c.match_id],
+                 "match pose, scan " + std::to_string(i));
+    }
   }
   for (const std::size_t s : scan_of) n.second_pass_keyframes += s >= n1 ? 1 : 0;
   return n;
+}
+
+/// get_keyframe returns each keyframe's stamp, frame and pose, and says when an id is unknown.
+void expectKeyframes(const std::string& service,
+                     const std::vector<intensity_loop_closure::LoopClosureArray::ConstPtr>& r,
+                     const KeyframeTruth& scans) {
+  uint64_t id = 0;
+  for (std::size_t i = 0; i < r.size(); ++i) {
+    if (!r[i]->inserted) continue;
+    intensity_loop_closure::GetKeyframe k;
+    k.request.id = id;
+    ASSERT_TRUE(callService(service, k));
+    ASSERT_TRUE(k.response.found) << k.response.message;
+    EXPECT_EQ(k.response.keyframes, r.back()->query_id + (r.back()->inserted ? 1 : 0));
+    EXPECT_EQ(k.response.session, 1U);
+    EXPECT_NEAR(k.response.stamp.toSec(), scans.stamps[i], 1e-6) << "keyframe " << id;
+    EXPECT_EQ(k.response.frame_id, r[i]->header.frame_id);
+    EXPECT_EQ(k.response.pose_frame_id, "odom");
+    ASSERT_TRUE(k.response.pose_valid);
+    expectPose(k.response.pose, scans.poses[i], "keyframe " + std::to_string(id));
+    ++id;
+  }
+  intensity_loop_closure::GetKeyframe unknown;
+  unknown.request.id = id + 5;
+  ASSERT_TRUE(callService(service, unknown));
+  EXPECT_FALSE(unknown.response.found);
+  EXPECT_NE(unknown.response.message.find("no keyframe"), std::string::npos);
 }
 
 void expectStatus(const std::string& service, std::size_t scans, const FlowCounts& n) {
@@ -135,6 +190,7 @@ TEST(KeyframeFlowNodelet, KeyframesEveryThreeMetresAndOneClosurePerScanBetweenKe
   ASSERT_GE(one.second_pass_keyframes, 3U);
   EXPECT_GE(one.second_pass_keyframes_closed + 1, one.second_pass_keyframes);
   expectStatus("/get_status", n1 + n2, one);
+  expectKeyframes("/get_keyframe", r, scans);
 
   // Without the limit per keyframe: the same keyframes, and the scans between them hand their
   // closures on, at the right transforms (checked in checkFlow).

@@ -75,6 +75,15 @@ struct LoopClosure {
   uint32_t match_session = 0;
   double query_stamp = 0.0;  ///< seconds
   double match_stamp = 0.0;
+  /// The match keyframe's sensor frame as stored (LoopDetector::setFrameId() when it was
+  /// recorded; "" when unknown).
+  std::string match_frame_id;
+  /// Poses of the query and match keyframes' sensor frames in the fixed (odometry) frame, as
+  /// given to process() when they were recorded; for a handed-on closure the query pose is the
+  /// keyframe's it was handed to. A match of another session has its pose in that session's
+  /// fixed frame, which need not share an origin with this one's.
+  std::optional<Eigen::Isometry3d> query_pose;
+  std::optional<Eigen::Isometry3d> match_pose;
   double score = 0.0;  ///< retrieval score, 0..1
   int matches = 0;     ///< descriptor pairs (0 without verification)
   int inliers = 0;     ///< RANSAC inliers (0 without verification)
@@ -180,6 +189,7 @@ struct StoredKeyframe {
   uint32_t session = 0;
   double stamp = 0.0;
   std::optional<Eigen::Isometry3d> pose;
+  std::string frame_id;  ///< sensor frame (Keyframe::frame_id; "" when unknown)
   cv::Mat descriptors;
   std::vector<cv::Point3f> points;  ///< per keypoint (NaN when it has none)
   std::vector<cv::Point2f> pixels;  ///< per keypoint, panorama pixels
@@ -270,6 +280,11 @@ class LoopDetector {
   void setIndexFaultForTesting(std::function<void(uint64_t)> hook) {
     index_fault_ = std::move(hook);
   }
+
+  /// @brief The sensor frame of the scans that follow (the PointCloud2's header.frame_id),
+  /// stored with each keyframe and returned as LoopClosure::match_frame_id; "" by default.
+  void setFrameId(std::string frame_id) { frame_id_ = std::move(frame_id); }
+  const std::string& frameId() const { return frame_id_; }
 
   std::size_t size() const { return keyframes_.size(); }
   uint32_t session() const { return session_; }
@@ -367,6 +382,7 @@ class LoopDetector {
   uint64_t handed_on_ = 0;
   uint64_t suppressed_ = 0;
   uint32_t session_ = 1;
+  std::string frame_id_;                 ///< setFrameId()
   uint64_t session_start_ = 0;           ///< first keyframe id of the current session
   uint64_t snapshot_keyframes_ = 0;      ///< covered by the snapshot file on disk
   uint64_t snapshot_job_keyframes_ = 0;  ///< covered by the one being written

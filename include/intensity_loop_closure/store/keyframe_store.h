@@ -48,6 +48,9 @@ struct Keyframe {
   Features features;                      ///< keypoints (with 3D points) and descriptors
   std::vector<cv::Point3f> cloud;  ///< metres, sensor frame: downsampled scan for ICP (optional)
   std::optional<BevFeatures> bev;  ///< bird's-eye features, when the detector makes them
+  /// The scan's sensor frame (the PointCloud2's header.frame_id; "" when not known, as for
+  /// keyframes stored before schema 4).
+  std::string frame_id;
 };
 
 /// @brief Result of an integrity check.
@@ -133,6 +136,7 @@ class KeyframeStore {
   uint64_t next_id_at_begin_ = 0;
   int lock_fd_ = -1;                ///< DIR/writer.lock, held with flock(LOCK_EX) by a writer
   std::string bev_column_ = "bev";  ///< "NULL" when reading a schema-2 file (no bev column)
+  std::string frame_column_ = "frame_id";  ///< "NULL" when reading schema 2 or 3 (no frame_id)
 };
 
 /// @brief Serialisation of a keyframe's features (used by the store; exposed for tests).
