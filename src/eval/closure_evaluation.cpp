@@ -72,18 +72,39 @@ std::vector<RevisitInfo> classifyRevisits(
   return out;
 }
 
+namespace {
+
+/// e = (t_est - t_true, Log(R_est R_true^T)), the error closurePoseError() measures.
+Eigen::Matrix<double, 6, 1> poseErrorVector(const Eigen::Isometry3d& estimate,
+                                            const Eigen::Isometry3d& truth) {
+  const Eigen::AngleAxisd dr(estimate.linear() * truth.linear().transpose());
+  Eigen::Matrix<double, 6, 1> v;
+  v.head<3>() = estimate.translation() - truth.translation();
+  v.tail<3>() = dr.axis() * dr.angle();
+  return v;
+}
+
+ClosurePoseError errorOf(const Eigen::Matrix<double, 6, 1>& v) {
+  ClosurePoseError e;
+  e.translation_m = v.head<3>().norm();
+  e.rotation_deg = v.tail<3>().norm() * kDegPerRad;
+  e.nees = std::numeric_limits<double>::quiet_NaN();
+  return e;
+}
+
+}  // namespace
+
+ClosurePoseError closurePoseError(const Eigen::Isometry3d& estimate,
+                                  const Eigen::Isometry3d& truth) {
+  return errorOf(poseErrorVector(estimate, truth));
+}
+
 ClosurePoseError closurePoseError(const Eigen::Isometry3d& estimate, const Eigen::Isometry3d& truth,
                                   const Eigen::Matrix<double, 6, 6>& covariance) {
-  ClosurePoseError e;
-  const Eigen::Vector3d dt = estimate.translation() - truth.translation();
-  const Eigen::AngleAxisd dr(estimate.linear() * truth.linear().transpose());
-  e.translation_m = dt.norm();
-  e.rotation_deg = std::abs(dr.angle()) * kDegPerRad;
-  Eigen::Matrix<double, 6, 1> v;
-  v.head<3>() = dt;
-  v.tail<3>() = dr.axis() * dr.angle();
+  const Eigen::Matrix<double, 6, 1> v = poseErrorVector(estimate, truth);
+  ClosurePoseError e = errorOf(v);
   const Eigen::FullPivLU<Eigen::Matrix<double, 6, 6>> lu(covariance);
-  e.nees = lu.isInvertible() ? v.dot(lu.solve(v)) : std::numeric_limits<double>::quiet_NaN();
+  if (lu.isInvertible()) e.nees = v.dot(lu.solve(v));
   return e;
 }
 

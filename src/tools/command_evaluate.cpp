@@ -220,14 +220,22 @@ struct JudgedClosures {
   std::size_t without_ground_truth = 0;
 };
 
-/// The pose error of closure @p c against P_match^-1 P_query (its query keyframe's pose: the
-/// scan's own, or the keyframe's it was handed on to); nullopt when either has no ground-truth
-/// pose.
+/// The ground truth of a closure from scan @p query to scan @p match, P_match^-1 P_query;
+/// nullopt when either has no ground-truth pose.
+std::optional<Eigen::Isometry3d> trueRelativePose(
+    std::size_t query, std::size_t match,
+    const std::vector<std::optional<Eigen::Isometry3d>>& poses) {
+  if (!poses.at(query) || !poses.at(match)) return std::nullopt;
+  return poses[match]->inverse() * *poses[query];
+}
+
+/// The pose error of closure @p c against the truth between its query keyframe (the scan
+/// itself, or the keyframe it was handed on to) and its match; nullopt without ground truth.
 std::optional<ClosurePoseError> judgeClosure(
     const AcceptedClosure& c, const std::vector<std::optional<Eigen::Isometry3d>>& poses) {
-  if (!poses.at(c.query) || !poses.at(c.match)) return std::nullopt;
-  const Eigen::Isometry3d truth = poses[c.match]->inverse() * *poses[c.query];
-  return closurePoseError(c.closure.transform, truth, c.closure.covariance);
+  const std::optional<Eigen::Isometry3d> truth = trueRelativePose(c.query, c.match, poses);
+  if (!truth) return std::nullopt;
+  return closurePoseError(c.closure.transform, *truth, c.closure.covariance);
 }
 
 JudgedClosures judgeClosures(const std::vector<QueryOutcome>& outcomes,
@@ -578,11 +586,11 @@ void runEvaluate(const EvaluateOptions& o) {
       // Whether each query's closure has a wrong transform, for the recall at zero wrong.
       for (std::size_t i = 0; i < outcomes.size(); ++i) {
         QueryRecord& rec = results[r].records[i];
-        const auto& pq = association.poses.at(rec.query);
-        if (!rec.has_candidate || !pq || !association.poses.at(rec.match)) continue;
-        const Eigen::Isometry3d truth = association.poses[rec.match]->inverse() * *pq;
-        rec.wrong_pose = isWrongClosure(closurePoseError(outcomes[i].accepted_transform, truth,
-                                                         Eigen::Matrix<double, 6, 6>::Identity()));
+        if (!rec.has_candidate) continue;
+        const auto truth = trueRelativePose(rec.query, rec.match, association.poses);
+        if (truth) {
+          rec.wrong_pose = isWrongClosure(closurePoseError(outcomes[i].accepted_transform, *truth));
+        }
       }
     }
     for (const double d : distances) {

@@ -114,6 +114,11 @@ TEST(ClosurePoseError, TranslationRotationAndNeesByHand) {
   roll_only(3, 3) = std::pow(1.0 * M_PI / 180.0, 2);  // sigma 1 deg: (2 / 1)^2 = 4
   EXPECT_NEAR(closurePoseError(rolled, truth, roll_only).nees, 4.0, 1e-6);
   EXPECT_TRUE(std::isnan(closurePoseError(est, truth, Eigen::Matrix<double, 6, 6>::Zero()).nees));
+  // Without a covariance: the same errors, no NEES.
+  const ClosurePoseError bare = closurePoseError(est, truth);
+  EXPECT_NEAR(bare.translation_m, 0.5, 1e-12);
+  EXPECT_NEAR(bare.rotation_deg, 3.0, 1e-9);
+  EXPECT_TRUE(std::isnan(bare.nees));
 }
 
 TEST(ClosurePoseError, NeesOfSamplesFromTheCovarianceAveragesSix) {

@@ -77,6 +77,9 @@ struct ClosurePoseError {
 /// P_match^-1 P_query), with the closure's @p covariance over (x, y, z, roll, pitch, yaw).
 ClosurePoseError closurePoseError(const Eigen::Isometry3d& estimate, const Eigen::Isometry3d& truth,
                                   const Eigen::Matrix<double, 6, 6>& covariance);
+/// @brief The same without a covariance: translation and rotation only (nees is NaN).
+ClosurePoseError closurePoseError(const Eigen::Isometry3d& estimate,
+                                  const Eigen::Isometry3d& truth);
 
 /// @brief Closures wrong by more than this are "wrong closures" (either bound exceeded).
 constexpr double kWrongTranslationM = 2.0;
