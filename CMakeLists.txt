@@ -106,12 +106,31 @@ if(NOT ILC_CORE_ONLY)
   add_message_files(FILES LoopClosure.msg LoopClosureArray.msg StageTiming.msg)
   add_service_files(FILES SaveDatabase.srv ResetSession.srv GetStatus.srv GetKeyframe.srv)
   generate_messages(DEPENDENCIES std_msgs geometry_msgs)
+  # Optional: the nodelet's thresholds at run time (cfg/Thresholds.cfg). Debian:
+  # libdynamic-reconfigure-config-init-mutex-dev python3-dynamic-reconfigure (scripts/setup.sh);
+  # without them the thresholds are fixed at start-up.
+  set(ILC_DYNAMIC_RECONFIGURE)
+  find_package(dynamic_reconfigure QUIET)
+  if(dynamic_reconfigure_FOUND)
+    execute_process(COMMAND ${PYTHON_EXECUTABLE} -c
+                      "import dynamic_reconfigure.parameter_generator_catkin"
+                    RESULT_VARIABLE ILC_DYNAMIC_RECONFIGURE_PYTHON OUTPUT_QUIET ERROR_QUIET)
+    if(ILC_DYNAMIC_RECONFIGURE_PYTHON EQUAL 0)
+      generate_dynamic_reconfigure_options(cfg/Thresholds.cfg)
+      set(ILC_DYNAMIC_RECONFIGURE dynamic_reconfigure)
+    endif()
+  endif()
+  if(NOT ILC_DYNAMIC_RECONFIGURE)
+    message(STATUS "dynamic_reconfigure (with its Python generator) not found: the nodelet's "
+      "thresholds are fixed at start-up")
+  endif()
   catkin_package(
     INCLUDE_DIRS include
     LIBRARIES ilc_common ilc_image ilc_features ilc_hbst ilc_bow ilc_store ilc_refine ilc_detector
               ilc_io ilc_sim ilc_eval ilc_backend ilc_ros ilc_rosbag ilc_nodelet
     CATKIN_DEPENDS roscpp nodelet pluginlib sensor_msgs std_msgs geometry_msgs visualization_msgs
-                   image_transport cv_bridge tf2_ros tf2_msgs nav_msgs message_runtime)
+                   image_transport cv_bridge tf2_ros tf2_msgs nav_msgs message_runtime
+                   ${ILC_DYNAMIC_RECONFIGURE})
   set(ILC_LIB_DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
   set(ILC_BIN_DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 else()
@@ -513,6 +532,12 @@ target_link_libraries(ilc ilc_rosbag)
 add_library(ilc_nodelet SHARED src/ros/loop_closure_nodelet.cpp)
 target_link_libraries(ilc_nodelet PUBLIC ilc_ros)
 ilc_target_warnings(ilc_nodelet)
+if(ILC_DYNAMIC_RECONFIGURE)
+  target_compile_definitions(ilc_nodelet PRIVATE ILC_HAVE_DYNAMIC_RECONFIGURE)
+  target_include_directories(ilc_nodelet SYSTEM PRIVATE ${dynamic_reconfigure_INCLUDE_DIRS})
+  target_link_libraries(ilc_nodelet PRIVATE ${dynamic_reconfigure_LIBRARIES})
+  add_dependencies(ilc_nodelet ${PROJECT_NAME}_gencfg)
+endif()
 # pcl_ros moves the published local map into the fixed frame (pcl_ros::transformPointCloud with
 # the tf2 buffer). Only its tf library is linked: find_package(pcl_ros) would link every PCL,
 # VTK and OpenNI library into the nodelet. Without it the local map is published in the sensor
@@ -629,6 +654,15 @@ if(CATKIN_ENABLE_TESTING)
     add_dependencies(test_${name} ilc_nodelet loop_closure_node pose_graph_node lio_sam_bridge)
     ilc_target_warnings(test_${name})
   endforeach()
+  # The nodelet's thresholds at run time (issue 20): only with dynamic_reconfigure.
+  if(ILC_DYNAMIC_RECONFIGURE)
+    add_rostest_gtest(test_reconfigure test/rostest/reconfigure.test
+      test/rostest/test_reconfigure.cpp)
+    target_link_libraries(test_reconfigure ilc_rostest_support)
+    target_include_directories(test_reconfigure SYSTEM PRIVATE ${dynamic_reconfigure_INCLUDE_DIRS})
+    add_dependencies(test_reconfigure ilc_nodelet)
+    ilc_target_warnings(test_reconfigure)
+  endif()
   # Local maps of a VLP-16 in the nodelet (issue 19).
   add_rostest_gtest(test_local_map_nodelet test/rostest/local_map.test
     test/rostest/test_local_map_nodelet.cpp)

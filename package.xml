@@ -28,6 +28,8 @@
   <depend>tf2_ros</depend>
   <depend>tf2_msgs</depend>
   <depend>nav_msgs</depend>
+  <!-- The nodelet's thresholds at run time (cfg/Thresholds.cfg); CMake builds without it. -->
+  <depend>dynamic_reconfigure</depend>
   <!-- System libraries under their rosdep keys (rosdistro rosdep/base.yaml). OpenCV includes
        cv::dnn, which reads the learned detector's ONNX model: no other ONNX runtime. -->
   <depend>libopencv-dev</depend>

@@ -666,6 +666,35 @@ uint64_t LoopDetector::candidateEnd(double stamp) const {
   return std::min<uint64_t>(index_->images, end);
 }
 
+RuntimeThresholds LoopDetector::thresholds() const {
+  RuntimeThresholds t;
+  t.min_score = config_.min_score;
+  t.top_k = config_.top_k;
+  t.min_inliers = config_.verifier.min_inliers;
+  t.bev_min_accept_inliers = config_.bev.min_accept_inliers;
+  t.max_closures_per_scan = config_.max_closures_per_scan;
+  return t;
+}
+
+void LoopDetector::setThresholds(const RuntimeThresholds& t) {
+  LoopDetectorConfig changed = config_;
+  changed.min_score = t.min_score;
+  changed.top_k = t.top_k;
+  changed.verifier.min_inliers = t.min_inliers;
+  changed.bev.min_accept_inliers = t.bev_min_accept_inliers;
+  changed.max_closures_per_scan = t.max_closures_per_scan;
+  throwIfProblems(changed.validate(), "loop detector thresholds");
+  if (changed.verifier.min_inliers != config_.verifier.min_inliers) {
+    verifier_ = std::make_unique<GeometricVerifier>(changed.verifier);
+  }
+  // Field by field: the background snapshot reads other fields of config_ meanwhile.
+  config_.min_score = t.min_score;
+  config_.top_k = t.top_k;
+  config_.verifier.min_inliers = t.min_inliers;
+  config_.bev.min_accept_inliers = t.bev_min_accept_inliers;
+  config_.max_closures_per_scan = t.max_closures_per_scan;
+}
+
 bool LoopDetector::handOn(std::vector<LoopClosure>& closures,
                           const std::optional<Eigen::Isometry3d>& pose,
                           std::size_t& suppressed) const {

@@ -22,6 +22,11 @@
 #include <tf2_ros/transform_listener.h>
 #include <visualization_msgs/MarkerArray.h>
 #include <pluginlib/class_list_macros.hpp>
+#ifdef ILC_HAVE_DYNAMIC_RECONFIGURE
+#include <dynamic_reconfigure/server.h>
+
+#include "intensity_loop_closure/ThresholdsConfig.h"
+#endif
 #ifdef ILC_HAVE_PCL_ROS
 #include <pcl_ros/transforms.h>
 #endif
@@ -113,6 +118,12 @@ class LoopClosureNodelet::Impl {
                 intensity_loop_closure::GetStatus::Response& res);
   bool onKeyframe(intensity_loop_closure::GetKeyframe::Request& req,
                   intensity_loop_closure::GetKeyframe::Response& res);
+#ifdef ILC_HAVE_DYNAMIC_RECONFIGURE
+  /// dynamic_reconfigure on ~reconfigure: the thresholds and publishing switches, from the next
+  /// scan on; a refused value is put back to the one in use.
+  void startReconfigure(ros::NodeHandle private_nh, ros::NodeHandle mt_nh);
+  void onReconfigure(intensity_loop_closure::ThresholdsConfig& config);
+#endif
 
   std::string name_;
   NodeletSettings settings_;
@@ -130,6 +141,13 @@ class LoopClosureNodelet::Impl {
   std::unique_ptr<image_transport::ImageTransport> image_transport_;
   image_transport::Publisher panorama_pub_, matches_pub_;
   ros::ServiceServer save_srv_, reset_srv_, status_srv_, keyframe_srv_;
+  // Publishing switches: the options' at start-up, then dynamic_reconfigure's.
+  std::atomic<bool> publish_panorama_{false}, publish_matches_{false}, publish_markers_{false};
+#ifdef ILC_HAVE_DYNAMIC_RECONFIGURE
+  boost::recursive_mutex reconfigure_mutex_;
+  std::unique_ptr<dynamic_reconfigure::Server<intensity_loop_closure::ThresholdsConfig>>
+      reconfigure_;
+#endif
   std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
   std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
 
@@ -236,6 +254,12 @@ LoopClosureNodelet::Impl::Impl(const std::string& name, ros::NodeHandle nh, ros:
   reset_srv_ = mt_nh.advertiseService("reset_session", &Impl::onReset, this);
   status_srv_ = mt_nh.advertiseService("get_status", &Impl::onStatus, this);
   keyframe_srv_ = mt_nh.advertiseService("get_keyframe", &Impl::onKeyframe, this);
+  publish_panorama_ = o.publish_panorama;
+  publish_matches_ = o.publish_matches;
+  publish_markers_ = o.publish_markers;
+#ifdef ILC_HAVE_DYNAMIC_RECONFIGURE
+  startReconfigure(private_nh, mt_nh);
+#endif
 
   // process_all: no drops in the transport either (0 = unbounded); the callback only queues.
   const uint32_t transport_queue =
@@ -262,6 +286,9 @@ LoopClosureNodelet::Impl::~Impl() {
   reset_srv_.shutdown();
   status_srv_.shutdown();
   keyframe_srv_.shutdown();
+#ifdef ILC_HAVE_DYNAMIC_RECONFIGURE
+  reconfigure_.reset();  // its callback uses the detector
+#endif
   // process_all: the scans already accepted are processed (and their keyframes stored) first.
   const bool drain = settings_.options.queue_policy == QueuePolicy::kProcessAll;
   const std::size_t left = queue_.close(drain);
@@ -464,7 +491,7 @@ void LoopClosureNodelet::Impl::processScan(const QueuedScan& scan) {
       reject("projection", describeCloud(msg) + ": " + e.what());
       return;
     }
-    if (!result.loop_closures.empty() && o.publish_matches) {
+    if (!result.loop_closures.empty() && publish_matches_) {
       match_pixels = detector_->keyframe(result.loop_closures.front().match_id).pixels;
     }
     status = detector_->status();
@@ -490,17 +517,17 @@ void LoopClosureNodelet::Impl::processScan(const QueuedScan& scan) {
   closures_pub_.publish(toLoopClosureArrayMsg(result, keyframe_header, extractor_name_, index_name_,
                                               latency_ms, o.fixed_frame));
 
-  if (o.publish_panorama && panorama_pub_.getNumSubscribers() > 0) {
+  if (publish_panorama_ && panorama_pub_.getNumSubscribers() > 0) {
     panorama_pub_.publish(
         cv_bridge::CvImage(msg.header, "mono8", result.panorama.intensity).toImageMsg());
   }
-  if (o.publish_matches) {
+  if (publish_matches_) {
     if (!result.loop_closures.empty() && matches_pub_.getNumSubscribers() > 0) {
       publishMatches(result, msg.header, match_pixels);
     }
     if (result.inserted) panorama_cache_.put(result.keyframe_id, result.panorama.intensity);
   }
-  if (o.publish_markers && pose) publishMarkers(msg.header.stamp, !result.loop_closures.empty());
+  if (publish_markers_ && pose) publishMarkers(msg.header.stamp, !result.loop_closures.empty());
   if (local_map_ && o.publish_local_map && local_map_pub_.getNumSubscribers() > 0) {
     publishLocalMap(keyframe_header);
   }
@@ -690,6 +717,70 @@ bool LoopClosureNodelet::Impl::onKeyframe(intensity_loop_closure::GetKeyframe::R
   res.message = res.pose_valid ? "" : "the keyframe was recorded without a pose";
   return true;
 }
+
+#ifdef ILC_HAVE_DYNAMIC_RECONFIGURE
+void LoopClosureNodelet::Impl::startReconfigure(ros::NodeHandle private_nh, ros::NodeHandle mt_nh) {
+  // Its own namespace: the server writes its values as parameters there, which the nodelet does
+  // not read at start-up (nodeletSettingsFromYaml skips "reconfigure"). Its service on the
+  // multi-threaded queue, as the others.
+  ros::NodeHandle nh(private_nh.getNamespace() + "/" + kReconfigureNamespace);
+  nh.setCallbackQueue(mt_nh.getCallbackQueue());
+  reconfigure_ =
+      std::make_unique<dynamic_reconfigure::Server<intensity_loop_closure::ThresholdsConfig>>(
+          reconfigure_mutex_, nh);
+  // The values in use, not the .cfg file's defaults nor those left on the parameter server by a
+  // previous run.
+  const RuntimeThresholds t = detector_->thresholds();
+  intensity_loop_closure::ThresholdsConfig current;
+  current.min_score = t.min_score;
+  current.top_k = t.top_k;
+  current.min_inliers = t.min_inliers;
+  current.bev_min_accept_inliers = t.bev_min_accept_inliers;
+  current.max_closures_per_scan = t.max_closures_per_scan;
+  current.publish_panorama = publish_panorama_;
+  current.publish_matches = publish_matches_;
+  current.publish_markers = publish_markers_;
+  reconfigure_->updateConfig(current);
+  reconfigure_->setCallback([this](intensity_loop_closure::ThresholdsConfig& config, uint32_t) {
+    onReconfigure(config);
+  });
+}
+
+void LoopClosureNodelet::Impl::onReconfigure(intensity_loop_closure::ThresholdsConfig& config) {
+  RuntimeThresholds t;
+  t.min_score = config.min_score;
+  t.top_k = config.top_k;
+  t.min_inliers = config.min_inliers;
+  t.bev_min_accept_inliers = config.bev_min_accept_inliers;
+  t.max_closures_per_scan = config.max_closures_per_scan;
+  {
+    std::lock_guard<std::mutex> lock(detector_mutex_);
+    const RuntimeThresholds before = detector_->thresholds();
+    try {
+      detector_->setThresholds(t);
+      if (t.min_score != before.min_score || t.top_k != before.top_k ||
+          t.min_inliers != before.min_inliers ||
+          t.bev_min_accept_inliers != before.bev_min_accept_inliers ||
+          t.max_closures_per_scan != before.max_closures_per_scan) {
+        NODELET_INFO(
+            "reconfigure: min_score %.3f, top_k %d, min_inliers %d, bev_min_accept_inliers %d, "
+            "max_closures_per_scan %d from the next scan",
+            t.min_score, t.top_k, t.min_inliers, t.bev_min_accept_inliers, t.max_closures_per_scan);
+      }
+    } catch (const std::invalid_argument& e) {
+      NODELET_WARN("reconfigure: refused (%s); the thresholds stay as they were", e.what());
+      config.min_score = before.min_score;
+      config.top_k = before.top_k;
+      config.min_inliers = before.min_inliers;
+      config.bev_min_accept_inliers = before.bev_min_accept_inliers;
+      config.max_closures_per_scan = before.max_closures_per_scan;
+    }
+  }
+  publish_panorama_ = config.publish_panorama;
+  publish_matches_ = config.publish_matches;
+  publish_markers_ = config.publish_markers;
+}
+#endif
 
 LoopClosureNodelet::LoopClosureNodelet() = default;
 LoopClosureNodelet::~LoopClosureNodelet() = default;

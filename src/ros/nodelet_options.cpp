@@ -75,6 +75,9 @@ NodeletSettings nodeletSettingsFromYaml(const YAML::Node& params, const std::str
   YAML::Node rest =
       params && !params.IsNull() ? YAML::Clone(params) : YAML::Node(YAML::NodeType::Map);
   if (!rest.IsMap()) throw ConfigError(what + ": the parameters must be a map");
+  // What the nodelet's dynamic_reconfigure server wrote there in an earlier run: the values in
+  // use then, not configuration (a restart starts from the files).
+  rest.remove(kReconfigureNamespace);
   NodeletSettings s;
   NodeletOptions& o = s.options;
   try {

@@ -322,6 +322,55 @@ TEST_F(ClosureFlowTest, ClosuresCarryTheKeyframesPosesAndFrameAcrossARestart) {
   EXPECT_EQ(b.loop_closures[0].match_frame_id, "");
 }
 
+/// Issue 20, item 6: the thresholds a running detector takes (the nodelet's dynamic_reconfigure).
+TEST_F(ClosureFlowTest, ThresholdsChangeWhileTheDetectorRuns) {
+  LoopDetector detector(kittiConfig());
+  build(detector, true);
+  const DetectionResult before = revisit(detector, 10.0);
+  ASSERT_GE(before.candidates.size(), 3U);
+  ASSERT_GE(before.loop_closures.size(), 2U) << "accepted " << accepted(before);
+
+  RuntimeThresholds t = detector.thresholds();
+  EXPECT_EQ(t.min_inliers, 20);
+  EXPECT_EQ(t.bev_min_accept_inliers, 40);
+  EXPECT_EQ(t.top_k, 5);
+  EXPECT_EQ(t.max_closures_per_scan, 0);
+  // More inliers than any candidate has pairs: the candidates reach verification and fail it.
+  t.min_inliers = 1000;
+  detector.setThresholds(t);
+  const DetectionResult strict = revisit(detector, 11.0);
+  ASSERT_EQ(strict.candidates.size(), before.candidates.size());
+  EXPECT_TRUE(strict.loop_closures.empty());
+  for (const LoopCandidate& c : strict.candidates) {
+    EXPECT_FALSE(c.accepted);
+    EXPECT_NE(c.reason.find("too few"), std::string::npos) << c.reason;
+  }
+  // Back, with one candidate and one closure per scan.
+  t.min_inliers = 20;
+  t.top_k = 1;
+  t.max_closures_per_scan = 1;
+  detector.setThresholds(t);
+  const DetectionResult one = revisit(detector, 12.0);
+  EXPECT_EQ(one.candidates.size(), 1U);
+  EXPECT_EQ(one.loop_closures.size(), 1U);
+  // A retrieval score no candidate reaches (from a pose no keyframe has): nothing to verify.
+  ASSERT_FALSE(revisit(detector, 13.0, true, 2.5).candidates.empty());
+  t.min_score = 0.99;
+  detector.setThresholds(t);
+  EXPECT_TRUE(revisit(detector, 14.0, true, 2.6).candidates.empty());
+  // A bad value is refused by name and changes nothing.
+  RuntimeThresholds bad = detector.thresholds();
+  bad.top_k = 0;
+  try {
+    detector.setThresholds(bad);
+    ADD_FAILURE() << "top_k 0 was taken";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("top_k"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(detector.thresholds().top_k, 1);
+  EXPECT_EQ(detector.thresholds().min_score, 0.99);
+}
+
 TEST_F(ClosureFlowTest, AMinimumTimeBetweenTwoClosuresToOnePlace) {
   LoopDetectorConfig config = kittiConfig();
   config.max_closures_per_scan = 1;

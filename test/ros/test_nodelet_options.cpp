@@ -48,6 +48,17 @@ TEST(NodeletOptions, ReadsRosOnlyKeysAndPassesTheRestToTheDetector) {
   EXPECT_EQ(s.detector.detector.projection.height, 16);
 }
 
+TEST(NodeletOptions, WhatDynamicReconfigureLeftIsNotConfiguration) {
+  // The values an earlier run's dynamic_reconfigure server wrote under ~reconfigure: a restart
+  // starts from the files, and the keys are not refused as unknown.
+  const NodeletSettings s = nodeletSettingsFromYaml(
+      YAML::Load("{top_k: 3, reconfigure: {top_k: 9, min_inliers: 40, publish_panorama: false}}"),
+      "test");
+  EXPECT_EQ(s.detector.detector.top_k, 3);
+  EXPECT_EQ(s.detector.detector.verifier.min_inliers, LoopDetectorConfig().verifier.min_inliers);
+  EXPECT_TRUE(s.options.publish_panorama);
+}
+
 TEST(NodeletOptions, ExplicitQueueSizeWins) {
   EXPECT_EQ(nodeletSettingsFromYaml(YAML::Load("{queue_policy: process_all, queue_size: 7}"), "t")
                 .options.queue_size,

@@ -183,6 +183,17 @@ struct DetectorStatus {
   uint64_t closures_suppressed = 0;
 };
 
+/// @brief The thresholds that may change while a detector runs (the nodelet's
+/// dynamic_reconfigure): they decide which closures a scan returns, not what the database holds.
+struct RuntimeThresholds {
+  double min_score = 0.0;  ///< LoopDetectorConfig::min_score
+  int top_k = 5;           ///< LoopDetectorConfig::top_k
+  int min_inliers = 20;    ///< VerifierConfig::min_inliers
+  /// BevConfig::min_accept_inliers: planar inliers of a bird's-eye closure on its own (0: never)
+  int bev_min_accept_inliers = 40;
+  int max_closures_per_scan = 1;  ///< LoopDetectorConfig::max_closures_per_scan
+};
+
 /// @brief A keyframe as the detector keeps it in memory for verification and display.
 struct StoredKeyframe {
   uint64_t id = 0;
@@ -280,6 +291,12 @@ class LoopDetector {
   void setIndexFaultForTesting(std::function<void(uint64_t)> hook) {
     index_fault_ = std::move(hook);
   }
+
+  /// @brief The thresholds in use (RuntimeThresholds).
+  RuntimeThresholds thresholds() const;
+  /// @brief Uses @p thresholds from the next scan on. Throws std::invalid_argument naming the
+  /// key, and changes nothing, when the configuration with them does not validate.
+  void setThresholds(const RuntimeThresholds& thresholds);
 
   /// @brief The sensor frame of the scans that follow (the PointCloud2's header.frame_id),
   /// stored with each keyframe and returned as LoopClosure::match_frame_id; "" by default.

@@ -61,6 +61,10 @@ struct NodeletSettings {
   DetectorSettings detector;
 };
 
+/// @brief The sub-namespace of the private one where the nodelet's dynamic_reconfigure server
+/// keeps its values (~reconfigure); nodeletSettingsFromYaml() ignores it.
+constexpr const char* kReconfigureNamespace = "reconfigure";
+
 /// @brief Reads the ROS-only keys of @p params (a map: the private parameter namespace as YAML)
 /// and hands the remaining keys to detectorSettingsFromYaml. @p what names the source in errors
 /// (e.g. "parameter namespace /loop_closure"). Throws ConfigError naming the parameter, its
