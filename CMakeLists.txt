@@ -648,7 +648,8 @@ if(CATKIN_ENABLE_TESTING)
   target_compile_definitions(ilc_rostest_support PRIVATE
     ILC_DEVEL_BIN_DIR="${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION}")
   ilc_target_warnings(ilc_rostest_support)
-  foreach(name real_bags revisit malformed persistence rviz backend lio_sam keyframe_flow)
+  foreach(name real_bags revisit malformed persistence rviz backend lio_sam keyframe_flow
+               velodyne_layouts)
     add_rostest_gtest(test_${name} test/rostest/${name}.test test/rostest/test_${name}.cpp)
     target_link_libraries(test_${name} ilc_rostest_support)
     add_dependencies(test_${name} ilc_nodelet loop_closure_node pose_graph_node lio_sam_bridge)

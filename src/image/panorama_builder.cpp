@@ -29,8 +29,17 @@ PanoramaBuilder::PanoramaBuilder(const ProjectionConfig& config) : config_(confi
   throwIfProblems(config_.validate(), "projection");
 }
 
-ProjectionMode PanoramaBuilder::resolveMode(const PointView& points) const {
-  if (config_.mode != ProjectionMode::kAuto) return config_.mode;
+bool isFiringMajor(const ProjectionConfig& config, const PointView& points) {
+  return points.organised() && points.ring != nullptr &&
+         static_cast<int>(points.width) == config.height &&
+         static_cast<int>(points.height) != config.height;
+}
+
+ProjectionMode resolveProjectionMode(const ProjectionConfig& config, const PointView& points) {
+  if (config.mode != ProjectionMode::kAuto) return config.mode;
+  // velodyne_pointcloud's organised cloud is a grid too, but of firings: its ring field places
+  // each point, as for the unorganised cloud of the same driver.
+  if (isFiringMajor(config, points)) return ProjectionMode::kRing;
   if (points.organised() || (points.ring != nullptr && points.column != nullptr)) {
     return ProjectionMode::kOrganised;
   }

@@ -39,6 +39,7 @@
 #include "intensity_loop_closure/StageTiming.h"
 #include "intensity_loop_closure/detector/loop_detector.h"
 #include "intensity_loop_closure/image/local_map.h"
+#include "intensity_loop_closure/image/panorama_builder.h"
 #include "intensity_loop_closure/ros/loop_closure_messages.h"
 #include "intensity_loop_closure/ros/loop_markers.h"
 #include "intensity_loop_closure/ros/match_image.h"
@@ -75,6 +76,27 @@ std::string describeCloud(const sensor_msgs::PointCloud2& msg) {
       << msg.height << "x" << msg.width << ")";
   return out.str();
 }
+
+#ifdef ILC_HAVE_DYNAMIC_RECONFIGURE
+/// The detector's thresholds into @p c (the publishing switches stay as they are).
+void putThresholds(const RuntimeThresholds& t, intensity_loop_closure::ThresholdsConfig& c) {
+  c.min_score = t.min_score;
+  c.top_k = t.top_k;
+  c.min_inliers = t.min_inliers;
+  c.bev_min_accept_inliers = t.bev_min_accept_inliers;
+  c.max_closures_per_scan = t.max_closures_per_scan;
+}
+
+RuntimeThresholds thresholdsOf(const intensity_loop_closure::ThresholdsConfig& c) {
+  RuntimeThresholds t;
+  t.min_score = c.min_score;
+  t.top_k = c.top_k;
+  t.min_inliers = c.min_inliers;
+  t.bev_min_accept_inliers = c.bev_min_accept_inliers;
+  t.max_closures_per_scan = c.max_closures_per_scan;
+  return t;
+}
+#endif
 
 }  // namespace
 
@@ -347,10 +369,7 @@ std::string LoopClosureNodelet::Impl::sizeProblem(const PointBuffer& points) con
   // An organised cloud keeps its own layout on the organised path; a layout other than the
   // configured sensor's would put panoramas of another size into the database.
   const ProjectionConfig& p = settings_.detector.detector.projection;
-  const bool organised_path =
-      p.mode == ProjectionMode::kOrganised ||
-      (p.mode == ProjectionMode::kAuto && points.height > 1 &&
-       static_cast<std::size_t>(points.height) * points.width == points.size());
+  const bool organised_path = resolveProjectionMode(p, points.view()) == ProjectionMode::kOrganised;
   if (!organised_path || points.height <= 1) return "";
   if (static_cast<int>(points.height) == p.height && static_cast<int>(points.width) == p.width) {
     return "";
@@ -730,13 +749,8 @@ void LoopClosureNodelet::Impl::startReconfigure(ros::NodeHandle private_nh, ros:
           reconfigure_mutex_, nh);
   // The values in use, not the .cfg file's defaults nor those left on the parameter server by a
   // previous run.
-  const RuntimeThresholds t = detector_->thresholds();
   intensity_loop_closure::ThresholdsConfig current;
-  current.min_score = t.min_score;
-  current.top_k = t.top_k;
-  current.min_inliers = t.min_inliers;
-  current.bev_min_accept_inliers = t.bev_min_accept_inliers;
-  current.max_closures_per_scan = t.max_closures_per_scan;
+  putThresholds(detector_->thresholds(), current);
   current.publish_panorama = publish_panorama_;
   current.publish_matches = publish_matches_;
   current.publish_markers = publish_markers_;
@@ -747,21 +761,13 @@ void LoopClosureNodelet::Impl::startReconfigure(ros::NodeHandle private_nh, ros:
 }
 
 void LoopClosureNodelet::Impl::onReconfigure(intensity_loop_closure::ThresholdsConfig& config) {
-  RuntimeThresholds t;
-  t.min_score = config.min_score;
-  t.top_k = config.top_k;
-  t.min_inliers = config.min_inliers;
-  t.bev_min_accept_inliers = config.bev_min_accept_inliers;
-  t.max_closures_per_scan = config.max_closures_per_scan;
+  const RuntimeThresholds t = thresholdsOf(config);
   {
     std::lock_guard<std::mutex> lock(detector_mutex_);
     const RuntimeThresholds before = detector_->thresholds();
     try {
       detector_->setThresholds(t);
-      if (t.min_score != before.min_score || t.top_k != before.top_k ||
-          t.min_inliers != before.min_inliers ||
-          t.bev_min_accept_inliers != before.bev_min_accept_inliers ||
-          t.max_closures_per_scan != before.max_closures_per_scan) {
+      if (!(t == before)) {
         NODELET_INFO(
             "reconfigure: min_score %.3f, top_k %d, min_inliers %d, bev_min_accept_inliers %d, "
             "max_closures_per_scan %d from the next scan",
@@ -769,11 +775,7 @@ void LoopClosureNodelet::Impl::onReconfigure(intensity_loop_closure::ThresholdsC
       }
     } catch (const std::invalid_argument& e) {
       NODELET_WARN("reconfigure: refused (%s); the thresholds stay as they were", e.what());
-      config.min_score = before.min_score;
-      config.top_k = before.top_k;
-      config.min_inliers = before.min_inliers;
-      config.bev_min_accept_inliers = before.bev_min_accept_inliers;
-      config.max_closures_per_scan = before.max_closures_per_scan;
+      putThresholds(before, config);
     }
   }
   publish_panorama_ = config.publish_panorama;

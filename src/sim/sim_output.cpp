@@ -120,14 +120,12 @@ PackedCloud packOusterCloud(const SimScan& scan, const LidarConfig& lidar) {
   return c;
 }
 
-PackedCloud packVelodyneCloud(const SimScan& scan, const LidarConfig& lidar) {
+PackedCloud packVelodyneCloud(const SimScan& scan, const LidarConfig& lidar, bool organised) {
   PackedCloud c;
   c.fields = {field("x", 0, FieldType::kFloat32),    field("y", 4, FieldType::kFloat32),
               field("z", 8, FieldType::kFloat32),    field("intensity", 12, FieldType::kFloat32),
               field("ring", 16, FieldType::kUint16), field("time", 18, FieldType::kFloat32)};
   c.point_step = 22;
-  c.height = 1;
-  c.is_dense = true;
   c.frame_id = lidar.frame_id;
   std::vector<int> order = lidar.firing_order;
   if (static_cast<int>(order.size()) != scan.rows) {
@@ -143,20 +141,28 @@ PackedCloud packVelodyneCloud(const SimScan& scan, const LidarConfig& lidar) {
   }
   if (n == 0) t_first = 0.0f;
   c.stamp = scan.stamp + static_cast<double>(t_first);
-  c.width = static_cast<uint32_t>(n);
+  c.height = organised ? static_cast<uint32_t>(scan.cols) : 1U;
+  c.width = organised ? static_cast<uint32_t>(scan.rows) : static_cast<uint32_t>(n);
+  c.is_dense = !organised;
   c.row_step = c.point_step * c.width;
-  c.data.resize(static_cast<std::size_t>(c.row_step));
+  c.data.resize(static_cast<std::size_t>(c.row_step) * c.height);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
   uint8_t* p = c.data.data();
   for (int col = 0; col < scan.cols; ++col) {
     for (const int r : order) {
       const std::size_t i = scan.index(r, col);
-      if (scan.valid[i] == 0) continue;
-      put<float>(p, 0, scan.x[i]);
-      put<float>(p, 4, scan.y[i]);
-      put<float>(p, 8, scan.z[i]);
-      put<float>(p, 12, scan.intensity[i]);
-      put<uint16_t>(p, 16, static_cast<uint16_t>(scan.rows - 1 - r));
-      put<float>(p, 18, scan.time[i] - t_first);
+      const bool ok = scan.valid[i] != 0;
+      if (!ok && !organised) continue;
+      const auto ring = static_cast<uint16_t>(scan.rows - 1 - r);
+      // Organised: each firing's row holds its beams at their rings.
+      uint8_t* q =
+          organised ? c.data.data() + (static_cast<std::size_t>(col) * c.width + ring) * 22U : p;
+      put<float>(q, 0, ok ? scan.x[i] : nan);
+      put<float>(q, 4, ok ? scan.y[i] : nan);
+      put<float>(q, 8, ok ? scan.z[i] : nan);
+      put<float>(q, 12, ok ? scan.intensity[i] : nan);
+      put<uint16_t>(q, 16, ring);
+      put<float>(q, 18, scan.time[i] - t_first);
       p += 22;
     }
   }

@@ -35,6 +35,7 @@ struct SimulateOptions {
   bool no_bag = false;
   bool no_distortion = false;
   bool no_noise = false;
+  bool organize_cloud = false;
   double odometry_noise = 0.01;
   std::string compression = "lz4";
   bool json = false;
@@ -75,6 +76,10 @@ void runSimulate(const SimulateOptions& o) {
   const SequenceConfig config = sequenceConfig(o);
   SequenceSimulator seq(config);
   const LidarConfig& lidar = seq.lidar();
+  if (o.organize_cloud && lidar.family != LidarFamily::kVelodyne) {
+    throw std::invalid_argument("--organize-cloud is velodyne_pointcloud's layout; sensor '" +
+                                o.sensor + "' is not a Velodyne (Ouster clouds are organised)");
+  }
   const std::size_t n = seq.scanCount();
   std::error_code ec;
   std::filesystem::create_directories(o.out, ec);
@@ -108,7 +113,8 @@ void runSimulate(const SimulateOptions& o) {
   const auto t_loop = std::chrono::steady_clock::now();
   for (std::size_t k = 0; k < n; ++k) {
     seq.render(k, scan);
-    const PackedCloud cloud = packCloud(scan, lidar);
+    const PackedCloud cloud =
+        o.organize_cloud ? packVelodyneCloud(scan, lidar, true) : packCloud(scan, lidar);
     const Eigen::Isometry3d pose = seq.poseAt(cloud.stamp);
     const Eigen::Isometry3d odo = odometry.next(pose);
     stamps.push_back(cloud.stamp);
@@ -230,6 +236,10 @@ void addSimulateCommand(CLI::App& app) {
   cmd->add_flag("--no-distortion", o->no_distortion,
                 "Cast a whole scan from one pose (its points all have time 0)");
   cmd->add_flag("--no-noise", o->no_noise, "Exact ranges and intensities");
+  cmd->add_flag(
+      "--organize-cloud", o->organize_cloud,
+      "Velodyne sensors: velodyne_pointcloud's organised layout (organize_cloud:=true): a "
+      "row per firing, a column per beam, NaN where a beam had no return");
   cmd->add_option("--odometry-noise", o->odometry_noise,
                   "Noisy odometry: translation std, m per sqrt(m) travelled (yaw: 5x in degrees)")
       ->default_val(0.01)

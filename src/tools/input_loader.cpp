@@ -32,12 +32,16 @@ std::string baseName(const std::string& path) {
 }  // namespace
 
 std::string guessSensor(const PointBuffer& points) {
-  if (points.height > 1) {
+  const int beams =
+      points.ring.empty() ? 0 : *std::max_element(points.ring.begin(), points.ring.end()) + 1;
+  // velodyne_pointcloud's organised cloud: one row per firing, a column per beam.
+  const bool firing_major = points.height > 1 && beams > 0 &&
+                            static_cast<int>(points.width) == beams &&
+                            static_cast<int>(points.height) != beams;
+  if (points.height > 1 && !firing_major) {
     return "os1-" + std::to_string(points.height);
   }
-  if (!points.ring.empty()) {
-    const uint16_t max_ring = *std::max_element(points.ring.begin(), points.ring.end());
-    const int beams = max_ring + 1;
+  if (beams > 0) {
     if (beams <= 16) return "vlp16";
     if (beams <= 32) return "vlp32c";
     if (beams <= 64) return "hdl64e";

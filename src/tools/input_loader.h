@@ -37,7 +37,8 @@ struct LoadedScan {
 
 /// @brief The preset name that fits a cloud: organised clouds -> Ouster "osN-<rows>" (OS1 for
 /// the field of view), ring clouds -> Velodyne by beam count (16 vlp16, 32 vlp32c, 64 hdl64e,
-/// 128 vls128), xyz only -> hdl64e (KITTI).
+/// 128 vls128; also velodyne_pointcloud's organised cloud, a row per firing and a column per
+/// beam), xyz only -> hdl64e (KITTI).
 std::string guessSensor(const PointBuffer& points);
 
 /// @brief Loads the scan. Throws std::runtime_error (or a subclass) with a clear message.

@@ -2,9 +2,13 @@
 
 #include <cmath>
 
+#include "intensity_loop_closure/image/cloud_decoder.h"
 #include "intensity_loop_closure/image/panorama_builder.h"
 #include "intensity_loop_closure/image/point_buffer.h"
 #include "intensity_loop_closure/image/spherical_projection.h"
+#include "intensity_loop_closure/io/config_yaml.h"
+#include "intensity_loop_closure/sim/sim_output.h"
+#include "sim_scan.h"
 
 namespace ilc {
 namespace {
@@ -94,6 +98,54 @@ TEST(PanoramaBuilder, ReusesTheImagesOfAPreviousPanorama) {
   builder.build(b.view(), p);
   EXPECT_EQ(p.range.data, data);
   EXPECT_EQ(p.points_in, 1U);  // counters start again
+}
+
+/// Issue 20, item 6: velodyne_pointcloud publishes a scan either as a list of returns or, with
+/// organize_cloud:=true, as a grid of one row per firing and one column per beam (NaN where a
+/// beam had no return). The Velodyne presets (mode auto) make the same panorama of both.
+TEST(PanoramaBuilder, AVelodyneScanMakesOnePanoramaOrganisedOrNot) {
+  for (const std::string sensor : {"vlp16", "hdl64e"}) {
+    SCOPED_TRACE(sensor);
+    const SimScan scan = test::simulatedScan(sensor, 60);
+    const LidarConfig lidar = lidarPreset(sensor);
+    const PackedCloud list = packVelodyneCloud(scan, lidar, false);
+    const PackedCloud grid = packVelodyneCloud(scan, lidar, true);
+    ASSERT_EQ(grid.height, static_cast<uint32_t>(scan.cols));
+    ASSERT_EQ(grid.width, static_cast<uint32_t>(scan.rows));
+    EXPECT_FALSE(grid.is_dense);
+    EXPECT_EQ(list.height, 1U);
+    EXPECT_EQ(list.width, scan.validCount());
+
+    const SensorPreset preset = loadSensorPreset(sensor);
+    ASSERT_EQ(preset.projection.mode, ProjectionMode::kAuto);
+    const PointBuffer a = decodeCloud(list.raw(), preset.cloud);
+    const PointBuffer b = decodeCloud(grid.raw(), preset.cloud);
+    ASSERT_TRUE(b.view().organised());
+    EXPECT_FALSE(isFiringMajor(preset.projection, a.view()));
+    EXPECT_TRUE(isFiringMajor(preset.projection, b.view()));
+    EXPECT_EQ(resolveProjectionMode(preset.projection, a.view()), ProjectionMode::kRing);
+    EXPECT_EQ(resolveProjectionMode(preset.projection, b.view()), ProjectionMode::kRing);
+
+    const PanoramaBuilder builder(preset.projection);
+    const Panorama pa = builder.build(a.view());
+    const Panorama pb = builder.build(b.view());
+    ASSERT_EQ(pb.rows(), preset.projection.height);
+    ASSERT_EQ(pb.cols(), preset.projection.width);
+    // The same returns in the same pixels: the grid's NaN points are rejected as no return.
+    EXPECT_EQ(pb.points_in - pb.points_rejected, pa.points_in - pa.points_rejected);
+    EXPECT_EQ(pb.points_in,
+              static_cast<std::size_t>(scan.rows) * static_cast<std::size_t>(scan.cols));
+    EXPECT_EQ(cv::countNonZero(pa.intensity != pb.intensity), 0);
+    EXPECT_EQ(cv::countNonZero(pa.range != pb.range), 0);
+    EXPECT_EQ(cv::countNonZero(pa.mask != pb.mask), 0);
+    EXPECT_GT(pa.measuredFraction(), 0.5) << "a scan of a street, not an empty panorama";
+  }
+  // An Ouster grid is one row per beam: it keeps its layout.
+  const SensorPreset ouster = loadSensorPreset("os1-64");
+  const PackedCloud os = packOusterCloud(test::simulatedScan("os1-64", 60), lidarPreset("os1-64"));
+  const PointBuffer o = decodeCloud(os.raw(), ouster.cloud);
+  EXPECT_FALSE(isFiringMajor(ouster.projection, o.view()));
+  EXPECT_EQ(resolveProjectionMode(ouster.projection, o.view()), ProjectionMode::kOrganised);
 }
 
 }  // namespace

@@ -48,6 +48,44 @@ TEST(SimulateCli, WritesABagGroundTruthAndAKittiFolder) {
   std::filesystem::remove_all(out);
 }
 
+/// Issue 20, item 6: a bag of velodyne_pointcloud's organised clouds (organize_cloud:=true) is
+/// recognised as the Velodyne it is and gives the panorama of the unorganised bag of the same
+/// drive, pixel for pixel.
+TEST(SimulateCli, VelodyneOrganisedCloudsGiveTheSamePanoramas) {
+  const std::string flat = tempDir("vlp16_flat"), grid = tempDir("vlp16_grid");
+  ASSERT_EQ(run("simulate --sensor vlp16 --route short --scans 3 --seed 3 -q --out " + flat).status,
+            0);
+  const Result r = run(
+      "simulate --sensor vlp16 --route short --scans 3 --seed 3 -q --organize-cloud --out " + grid);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const std::vector<ilc::BagCloud> clouds = ilc::readBagClouds(grid + "/sequence.bag");
+  ASSERT_EQ(clouds.size(), 3U);
+  EXPECT_EQ(clouds[0].points.width, 16U);  // a column per beam, a row per firing
+  EXPECT_GT(clouds[0].points.height, 1000U);
+  for (const std::string& dir : {flat, grid}) {
+    // No --sensor: guessed from the cloud.
+    const Result p = run("panorama " + dir + "/sequence.bag --index 2 --json -o " + dir + "/p.png");
+    ASSERT_EQ(p.status, 0) << p.out;
+    const nlohmann::json j = ilc::test::lastJson(p);
+    EXPECT_EQ(j["sensor"], "vlp16") << dir;
+    EXPECT_EQ(j["mode"], "ring") << dir;
+    EXPECT_EQ(j["rows"], 16) << dir;
+    EXPECT_EQ(j["cols"], 1024) << dir;
+  }
+  std::ifstream fa(flat + "/p.png", std::ios::binary), fb(grid + "/p.png", std::ios::binary);
+  const std::string a((std::istreambuf_iterator<char>(fa)), {}),
+      b((std::istreambuf_iterator<char>(fb)), {});
+  EXPECT_FALSE(a.empty());
+  EXPECT_EQ(a, b) << "the two layouts give different panoramas";
+  EXPECT_NE(run("simulate --sensor os1-64 --scans 1 --organize-cloud --no-bag --out " +
+                tempDir("os_grid"))
+                .out.find("is not a Velodyne"),
+            std::string::npos);
+  std::filesystem::remove_all(flat);
+  std::filesystem::remove_all(grid);
+  std::filesystem::remove_all(tempDir("os_grid"));
+}
+
 TEST(SimulateCli, SameSeedSameData) {
   const std::string a = tempDir("a"), b = tempDir("b");
   ASSERT_EQ(run("simulate --sensor os1-64 --scans 3 --seed 5 -q --no-bag --out " + a).status, 0);

@@ -27,8 +27,8 @@ void writeGap(BagWriter& bag, const std::vector<Eigen::Isometry3d>& odometry, st
 
 void writePart(SequenceSimulator& seq, std::size_t begin, std::size_t count, double first_stamp,
                const std::string& odom, const Eigen::Isometry3d& origin,
-               const std::vector<Eigen::Isometry3d>* odometry, SimulatedBag& out,
-               std::size_t gap_from = 0, double gap_start = 0.0) {
+               const std::vector<Eigen::Isometry3d>* odometry, bool organise_cloud,
+               SimulatedBag& out, std::size_t gap_from = 0, double gap_start = 0.0) {
   const LidarConfig& lidar = seq.lidar();
   BagWriter bag(out.path);
   if (odometry != nullptr && gap_from < begin) {
@@ -39,7 +39,8 @@ void writePart(SequenceSimulator& seq, std::size_t begin, std::size_t count, dou
     const std::size_t k = begin + i;
     if (k >= seq.scanCount()) throw std::runtime_error("the simulated drive is too short");
     seq.render(k, scan);
-    PackedCloud cloud = packCloud(scan, lidar);
+    PackedCloud cloud =
+        organise_cloud ? packVelodyneCloud(scan, lidar, true) : packCloud(scan, lidar);
     const Eigen::Isometry3d pose = origin.inverse() * seq.poseAt(cloud.stamp);
     cloud.stamp = first_stamp + 0.1 * static_cast<double>(i);
     bag.writeTransform("/tf", cloud.stamp, odom, lidar.frame_id, pose);
@@ -68,6 +69,10 @@ RevisitBags writeRevisitBags(const std::string& dir, const RevisitSpec& spec) {
   config.simulator.motion_distortion = spec.motion_distortion;
   config.max_scans = spec.second_begin + spec.second_count;
   SequenceSimulator seq(config);
+  if (spec.organise_cloud && seq.lidar().family != LidarFamily::kVelodyne) {
+    throw std::invalid_argument("organise_cloud is velodyne_pointcloud's layout, not " +
+                                spec.sensor + "'s");
+  }
   RevisitBags bags;
   bags.topic = seq.lidar().topic;
   bags.frame_id = seq.lidar().frame_id;
@@ -90,13 +95,15 @@ RevisitBags writeRevisitBags(const std::string& dir, const RevisitSpec& spec) {
     }
   }
   const std::vector<Eigen::Isometry3d>* odo = odometry.empty() ? nullptr : &odometry;
-  writePart(seq, spec.first_begin, spec.first_count, t0, bags.odom_frame, origin, odo, bags.first);
+  writePart(seq, spec.first_begin, spec.first_count, t0, bags.odom_frame, origin, odo,
+            spec.organise_cloud, bags.first);
   // The second part follows the first 1 s after its last scan.
   const double t1 = t0 + 0.1 * static_cast<double>(spec.first_count) + 1.0;
   // With odometry, the second bag starts with the odometry of the drive in between (in the
   // second between the bags), as a robot's odometry node would have published it.
   writePart(seq, spec.second_begin, spec.second_count, t1, bags.odom_frame, origin, odo,
-            bags.second, spec.first_begin + spec.first_count, bags.first.stamps.back());
+            spec.organise_cloud, bags.second, spec.first_begin + spec.first_count,
+            bags.first.stamps.back());
   return bags;
 }
 

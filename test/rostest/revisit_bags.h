@@ -26,6 +26,9 @@ struct RevisitSpec {
   /// sqrt(m); yaw 5x in degrees, as `ilc simulate --odometry-noise`), accumulated over every
   /// scan of the drive, also the ones between the two bags.
   double odometry_noise = 0.0;
+  /// Velodyne sensors: velodyne_pointcloud's organised layout (organize_cloud:=true, a row per
+  /// firing and a column per beam) instead of its list of returns.
+  bool organise_cloud = false;
 };
 
 /// @brief One bag and the ground truth of its scans, in order.

@@ -192,6 +192,12 @@ struct RuntimeThresholds {
   /// BevConfig::min_accept_inliers: planar inliers of a bird's-eye closure on its own (0: never)
   int bev_min_accept_inliers = 40;
   int max_closures_per_scan = 1;  ///< LoopDetectorConfig::max_closures_per_scan
+
+  bool operator==(const RuntimeThresholds& o) const {
+    return min_score == o.min_score && top_k == o.top_k && min_inliers == o.min_inliers &&
+           bev_min_accept_inliers == o.bev_min_accept_inliers &&
+           max_closures_per_scan == o.max_closures_per_scan;
+  }
 };
 
 /// @brief A keyframe as the detector keeps it in memory for verification and display.

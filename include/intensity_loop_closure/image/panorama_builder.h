@@ -12,6 +12,16 @@ namespace ilc {
 /// rows and isolated pixels filled (as @p config asks) and the intensity mapped to 8 bits.
 void finishPanorama(Panorama& pano, const ProjectionConfig& config);
 
+/// @brief True for velodyne_pointcloud's organised layout (`organize_cloud: true`): a grid of one
+/// row per firing whose columns are the beams (width = @p config's height, the ring field = the
+/// column; NaN where a beam had no return), as opposed to Ouster's one row per beam.
+bool isFiringMajor(const ProjectionConfig& config, const PointView& points);
+
+/// @brief The path a cloud takes under @p config: its mode, or for kAuto an organised grid of one
+/// row per beam (or ring and column fields) -> organised, a ring field -> ring (a firing-major
+/// grid too), otherwise spherical.
+ProjectionMode resolveProjectionMode(const ProjectionConfig& config, const PointView& points);
+
 /// @brief Builds panoramas with a fixed configuration (validated at construction).
 class PanoramaBuilder {
  public:
@@ -24,8 +34,10 @@ class PanoramaBuilder {
   /// @brief Same, reusing the images of @p pano (no allocation when the size is unchanged).
   void build(const PointView& points, Panorama& pano) const;
 
-  /// @brief The path kAuto picks for this cloud (organised, then ring, then spherical).
-  ProjectionMode resolveMode(const PointView& points) const;
+  /// @brief resolveProjectionMode() with this builder's configuration.
+  ProjectionMode resolveMode(const PointView& points) const {
+    return resolveProjectionMode(config_, points);
+  }
 
   const ProjectionConfig& config() const { return config_; }
 

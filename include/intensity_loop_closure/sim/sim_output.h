@@ -41,8 +41,12 @@ PackedCloud packOusterCloud(const SimScan& scan, const LidarConfig& lidar);
 
 /// @brief velodyne_pointcloud PointXYZIRT (22 bytes: x y z intensity ring time), returns only,
 /// column by column in firing order, ring 0 = lowest beam, time = seconds after header.stamp,
-/// header.stamp = the earliest point's time, is_dense true.
-PackedCloud packVelodyneCloud(const SimScan& scan, const LidarConfig& lidar);
+/// header.stamp = the earliest point's time, is_dense true. With @p organised, the layout of its
+/// `organize_cloud: true`: one row per firing (height = columns), one column per beam at its
+/// ring (width = beams), NaN x y z and intensity where a beam had no return (ring and time still
+/// set), is_dense false.
+PackedCloud packVelodyneCloud(const SimScan& scan, const LidarConfig& lidar,
+                              bool organised = false);
 
 /// @brief The layout of the sensor's family.
 PackedCloud packCloud(const SimScan& scan, const LidarConfig& lidar);
