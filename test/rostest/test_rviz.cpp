@@ -1,5 +1,6 @@
-// rviz with the package's configuration under Xvfb while the revisit bags play into the nodelet:
-// rviz starts, subscribes to panorama, matches, loop_markers, path and odometry_path (as
+// rviz with the package's configuration under Xvfb while the revisit bags play into the nodelet,
+// all in one namespace (the config's topics are relative): rviz starts, subscribes to the
+// namespace's panorama, matches, loop_markers, path and odometry_path (as
 // `rostopic info` would list it), and renders them; the screenshot is checked and kept
 // ($ILC_RVIZ_SCREENSHOT, else the test's temporary folder). Skipped when rviz, xvfb-run or
 // import are not installed, unless ILC_REQUIRE_GUI is set.
@@ -34,8 +35,10 @@ TEST(Rviz, SubscribesAndRendersWhileABagPlays) {
     }
   }
   ros::NodeHandle pnh("~");
-  std::string config;
+  std::string config, ns;
   ASSERT_TRUE(pnh.getParam("rviz_config", config));
+  ASSERT_TRUE(pnh.getParam("ns", ns));  // of the nodelet, the backend and rviz
+  const std::string prefix = "/" + ns;
   const ScopedTempDir tmp("rviz");
   const std::string& dir = tmp.path();
   const char* keep = std::getenv("ILC_RVIZ_SCREENSHOT");
@@ -45,7 +48,7 @@ TEST(Rviz, SubscribesAndRendersWhileABagPlays) {
   {
     // rviz in the background, the screenshot when the test asks for it, from inside Xvfb.
     std::ofstream s(script);
-    s << "rviz -d '" << config << "' __name:=rviz_under_test &\n"
+    s << "rviz -d '" << config << "' __name:=rviz_under_test __ns:=" << ns << " &\n"
       << "pid=$!\n"
       << "while [ ! -f '" << trigger << "' ]; do sleep 0.2; done\n"
       << "import -window root '" << shot << "'\n"
@@ -55,15 +58,15 @@ TEST(Rviz, SubscribesAndRendersWhileABagPlays) {
   ChildProcess rviz({"xvfb-run", "-a", "-s", "-screen 0 1280x1024x24", "bash", script},
                     dir + "/rviz.log");
   for (const char* topic : {"/panorama", "/matches", "/loop_markers", "/path", "/odometry_path"}) {
-    EXPECT_TRUE(waitForSubscriber(topic, "rviz", 90.0))
+    EXPECT_TRUE(waitForSubscriber(prefix + topic, "rviz", 90.0))
         << "rviz did not subscribe to " << topic << "\n"
         << rviz.output();
   }
   ASSERT_TRUE(rviz.running()) << rviz.output();
   ros::NodeHandle nh;
-  Collector<intensity_loop_closure::LoopClosureArray> results(nh, "/loop_closures");
-  ASSERT_TRUE(waitForSubscriber("/points", "/lc_manager", 60.0));
-  const std::string remap = bags.topic + ":=/points";
+  Collector<intensity_loop_closure::LoopClosureArray> results(nh, prefix + "/loop_closures");
+  ASSERT_TRUE(waitForSubscriber(prefix + "/points", "/lc_manager", 60.0));
+  const std::string remap = bags.topic + ":=" + prefix + "/points";
   ASSERT_TRUE(playBag(bags.first.path, {remap}));
   ASSERT_TRUE(playBag(bags.second.path, {remap}));
   const std::size_t n = bags.first.stamps.size() + bags.second.stamps.size();
