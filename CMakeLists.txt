@@ -445,6 +445,12 @@ if(ILC_HAVE_BENCHMARK)
   endforeach()
   target_link_libraries(bench_pose_graph ilc_backend)
 endif()
+# The detector's hour-long soak (issue 21): a plain program that prints figures.
+if(ILC_BUILD_BENCHMARKS)
+  add_executable(soak_detector benchmark/soak_detector.cpp)
+  target_link_libraries(soak_detector ilc_test_support)
+  ilc_target_warnings(soak_detector)
+endif()
 
 # --------------------------------------------------------------------------------------------
 # Command-line program: `ilc <subcommand>`. Built in both builds: a core-only build reads KITTI,

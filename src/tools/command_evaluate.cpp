@@ -685,13 +685,7 @@ void runEvaluate(const EvaluateOptions& o) {
       const LoopDetector& d = evaluation.detector(row.entry);
       const DetectorStatus st = d.status();
       std::size_t bytes = 0;
-      for (std::size_t id = 0; id < d.size(); ++id) {
-        const StoredKeyframe& k = d.keyframe(id);
-        bytes += k.descriptors.total() * k.descriptors.elemSize() +
-                 (k.points.size() + k.cloud.size()) * sizeof(cv::Point3f) +
-                 k.pixels.size() * sizeof(cv::Point2f) +
-                 k.bev.descriptors.total() * k.bev.descriptors.elemSize();
-      }
+      for (std::size_t id = 0; id < d.size(); ++id) bytes += d.keyframe(id).heldBytes();
       const KeyframeConfig& kc = e.detector.keyframe;
       c["keyframes"] = {
           {"policy",

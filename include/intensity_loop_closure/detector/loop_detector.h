@@ -212,6 +212,15 @@ struct StoredKeyframe {
   std::vector<cv::Point2f> pixels;  ///< per keypoint, panorama pixels
   std::vector<cv::Point3f> cloud;   ///< downsampled scan for ICP (empty when ICP is off)
   BevFeatures bev;                  ///< bird's-eye features (empty unless bev.enabled)
+
+  /// @brief Bytes of what it holds per keypoint and point: descriptors, 3D points, pixels, cloud
+  /// and bird's-eye descriptors (not the index's share, nor the containers' overhead).
+  std::size_t heldBytes() const {
+    return descriptors.total() * descriptors.elemSize() +
+           (points.size() + cloud.size()) * sizeof(cv::Point3f) +
+           pixels.size() * sizeof(cv::Point2f) +
+           bev.descriptors.total() * bev.descriptors.elemSize();
+  }
 };
 
 /// @brief Receives one line for each notable event (snapshot rebuilt, replayed, written).
