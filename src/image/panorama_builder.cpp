@@ -30,9 +30,20 @@ PanoramaBuilder::PanoramaBuilder(const ProjectionConfig& config) : config_(confi
 }
 
 bool isFiringMajor(const ProjectionConfig& config, const PointView& points) {
-  return points.organised() && points.ring != nullptr &&
-         static_cast<int>(points.width) == config.height &&
-         static_cast<int>(points.height) != config.height;
+  if (!points.organised() || points.ring == nullptr ||
+      static_cast<int>(points.width) != config.height ||
+      static_cast<int>(points.height) == config.height) {
+    return false;
+  }
+  // Each row's column is the ring (velodyne_pointcloud sets it where there is no return too);
+  // an Ouster grid's ring is its row. The first, middle and last rows are checked.
+  for (const uint32_t row : {0U, points.height / 2, points.height - 1}) {
+    const std::size_t first = static_cast<std::size_t>(row) * points.width;
+    for (uint32_t col = 0; col < points.width; ++col) {
+      if (points.ring[first + col] != col) return false;
+    }
+  }
+  return true;
 }
 
 ProjectionMode resolveProjectionMode(const ProjectionConfig& config, const PointView& points) {

@@ -140,7 +140,25 @@ TEST(PanoramaBuilder, AVelodyneScanMakesOnePanoramaOrganisedOrNot) {
     EXPECT_EQ(cv::countNonZero(pa.mask != pb.mask), 0);
     EXPECT_GT(pa.measuredFraction(), 0.5) << "a scan of a street, not an empty panorama";
   }
-  // An Ouster grid is one row per beam: it keeps its layout.
+  // An Ouster grid is one row per beam (ring = row): it keeps its layout, also when it is as
+  // wide as the preset has beams (a 64-column grid under a 64-beam preset).
+  {
+    PointBuffer g;
+    g.resize(16 * 64, true, false);
+    g.height = 16;
+    g.width = 64;
+    for (std::size_t i = 0; i < g.size(); ++i) {
+      g.x[i] = 10.0f;
+      g.y[i] = static_cast<float>(i % 64) * 0.1f;
+      g.z[i] = 0.0f;
+      g.intensity[i] = 1.0f;
+      g.ring[i] = static_cast<uint16_t>(i / 64);
+    }
+    const ProjectionConfig c;  // 64 rows
+    ASSERT_EQ(c.height, 64);
+    EXPECT_FALSE(isFiringMajor(c, g.view()));
+    EXPECT_EQ(resolveProjectionMode(c, g.view()), ProjectionMode::kOrganised);
+  }
   const SensorPreset ouster = loadSensorPreset("os1-64");
   const PackedCloud os = packOusterCloud(test::simulatedScan("os1-64", 60), lidarPreset("os1-64"));
   const PointBuffer o = decodeCloud(os.raw(), ouster.cloud);

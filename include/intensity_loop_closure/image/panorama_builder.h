@@ -14,7 +14,8 @@ void finishPanorama(Panorama& pano, const ProjectionConfig& config);
 
 /// @brief True for velodyne_pointcloud's organised layout (`organize_cloud: true`): a grid of one
 /// row per firing whose columns are the beams (width = @p config's height, the ring field = the
-/// column; NaN where a beam had no return), as opposed to Ouster's one row per beam.
+/// column in its first, middle and last rows; NaN where a beam had no return), as opposed to
+/// Ouster's one row per beam (ring = row).
 bool isFiringMajor(const ProjectionConfig& config, const PointView& points);
 
 /// @brief The path a cloud takes under @p config: its mode, or for kAuto an organised grid of one
