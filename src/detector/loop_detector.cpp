@@ -142,17 +142,33 @@ struct LoopDetector::Index {
     if (hbst) return hbst->descriptorCount() + bev_entries;
     return (bow ? bow->postingCount() : 0) + bev_entries;
   }
+  /// What serialise() needs of the index, taken in one pass: the HBST trees' payloads (their
+  /// envelopes not yet made) or the BoW database's bytes.
+  struct Capture {
+    bool hbst = false;
+    std::vector<uint8_t> main;
+    std::optional<std::vector<uint8_t>> bev;
+  };
+  Capture capture() const {
+    Capture c;
+    c.hbst = hbst != nullptr;
+    c.main = hbst ? hbst->payload() : bow->toBytes();
+    if (bev) c.bev = bev->payload();
+    return c;
+  }
   /// The main index's bytes; with the bird's-eye index, their length first and its bytes after.
-  std::vector<uint8_t> serialise() const {
-    std::vector<uint8_t> main = hbst ? hbst->serialise() : bow->toBytes();
-    if (!bev) return main;
+  /// The same bytes as serialise() (made from a capture, e.g. on the snapshot writer's thread).
+  static std::vector<uint8_t> seal(const Capture& c) {
+    std::vector<uint8_t> main = c.hbst ? HbstIndex::sealPayload(c.main) : c.main;
+    if (!c.bev) return main;
     BinaryWriter out;
     out.put<uint64_t>(main.size());
     out.putBytes(main.data(), main.size());
-    const std::vector<uint8_t> b = bev->serialise();
+    const std::vector<uint8_t> b = HbstIndex::sealPayload(*c.bev);
     out.putBytes(b.data(), b.size());
     return out.release();
   }
+  std::vector<uint8_t> serialise() const { return seal(capture()); }
 };
 
 /// A verifier's outcome on one set of descriptor pairs.
@@ -459,14 +475,18 @@ void LoopDetector::saveSnapshot() {
 
 void LoopDetector::startBackgroundSnapshot() {
   waitForSnapshot();
-  // The tree is copied here (tens of ms at 10k keyframes); checksum, write and fsync (seconds
-  // for a large tree) run on another thread, so process() does not stall on the disk.
-  auto payload = std::make_shared<std::vector<uint8_t>>(snapshotPayload());
+  // The tree is copied here, once (about 100 ms at 36k keyframes); its envelope, the
+  // snapshot's, the checksums, the write and fsync (seconds for a large tree) run on another
+  // thread, so process() does not stall on the disk.
+  auto capture = std::make_shared<Index::Capture>(index_->capture());
   const std::string path = config_.database_dir + "/" + kSnapshotFile;
+  const std::string fingerprint = shapeFingerprint(shape());
+  const uint64_t covered = keyframes_.size();
   snapshot_job_keyframes_ = keyframes_.size();
   next_snapshot_at_ = keyframes_.size() + static_cast<uint64_t>(config_.snapshot_interval);
-  snapshot_job_ =
-      std::async(std::launch::async, [payload, path]() { saveIndexSnapshot(path, *payload); });
+  snapshot_job_ = std::async(std::launch::async, [capture, path, fingerprint, covered]() {
+    saveIndexSnapshot(path, encodeIndexSnapshot(fingerprint, covered, Index::seal(*capture)));
+  });
 }
 
 std::string LoopDetector::heldRange() const {

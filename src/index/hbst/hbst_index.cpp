@@ -634,9 +634,11 @@ std::vector<uint8_t> HbstIndex::payload() const {
   return out.release();
 }
 
-std::vector<uint8_t> HbstIndex::serialise() const {
-  return makeEnvelope(kMagic, kVersion, payload());
+std::vector<uint8_t> HbstIndex::sealPayload(const std::vector<uint8_t>& payload) {
+  return makeEnvelope(kMagic, kVersion, payload);
 }
+
+std::vector<uint8_t> HbstIndex::serialise() const { return sealPayload(payload()); }
 
 void HbstIndex::save(const std::string& path) const {
   saveEnvelope(path, kMagic, kVersion, payload());

@@ -228,8 +228,13 @@ class HbstIndex {
   /// @brief Loads a tree saved by save(), reading each leaf array straight into place. Throws
   /// FormatError on a truncated, corrupted or inconsistent file, IoError when it cannot be read.
   static HbstIndex load(const std::string& path);
-  /// @brief The envelope bytes save() writes.
+  /// @brief The envelope bytes save() writes: sealPayload(payload()).
   std::vector<uint8_t> serialise() const;
+  /// @brief The tree's bytes without the envelope (one pass over the tree; the envelope's copy
+  /// and checksum can then be made elsewhere, e.g. on a snapshot writer's thread).
+  std::vector<uint8_t> payload() const;
+  /// @brief The envelope around @p payload (of payload()): the bytes serialise() returns.
+  static std::vector<uint8_t> sealPayload(const std::vector<uint8_t>& payload);
   /// @brief The tree held in envelope bytes; @p what names them in errors.
   static HbstIndex deserialise(const std::vector<uint8_t>& bytes,
                                const std::string& what = "HBST index");
@@ -263,7 +268,6 @@ class HbstIndex {
   using MatchKernel = void (*)(const HbstIndex& index, uint64_t image_id_end,
                                HbstQueryResult& result);
 
-  std::vector<uint8_t> payload() const;
   template <typename Source>
   static HbstIndex fromSource(Source& in);  // Source: a checked envelope payload in memory
   void packInto(const uint8_t* data, std::size_t count, std::size_t stride,
