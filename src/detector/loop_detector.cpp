@@ -475,6 +475,8 @@ void LoopDetector::saveSnapshot() {
 
 void LoopDetector::startBackgroundSnapshot() {
   waitForSnapshot();
+  // The previous job may only now have failed: its backoff moved the next attempt on.
+  if (keyframes_.size() < next_snapshot_at_) return;
   // The tree is copied here, once (about 100 ms at 36k keyframes); its envelope, the
   // snapshot's, the checksums, the write and fsync (seconds for a large tree) run on another
   // thread, so process() does not stall on the disk.

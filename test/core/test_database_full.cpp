@@ -440,10 +440,12 @@ TEST_F(DatabaseFullTest, ASnapshotThatCannotBeWrittenBacksOffAndNothingElseStops
       snapshot_lines += w.find("could not write the index snapshot") != std::string::npos;
     }
     // The case reached the snapshot's failure, and it backed off: with an attempt every 2
-    // keyframes, 25 attempts in 50 keyframes; backing off 2, 4, 8, ... intervals, at most 5
-    // (and the explicit save above).
+    // keyframes, 25 attempts in 50 keyframes. Backing off 2, 4, 8, 16 intervals from the
+    // keyframe where a failure is seen (one after its start at the earliest), the attempts
+    // start at keyframe 12, then no earlier than 17, 26 and 43; the fifth would be after 60.
+    // However late the writer's thread finishes, there are no more than 4.
     ASSERT_GE(snapshot_lines, 1U) << "no snapshot was attempted";
-    EXPECT_LE(snapshot_lines, 6U);
+    EXPECT_LE(snapshot_lines, 4U);
     std::printf("[ measured ] %zu failed periodic snapshots in %zu keyframes\n", snapshot_lines,
                 total - first);
   }
