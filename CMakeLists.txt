@@ -397,6 +397,8 @@ if(ILC_CORE_ONLY OR CATKIN_ENABLE_TESTING)
   target_link_libraries(test_closure_graph ilc_backend)
   # The store test inspects the SQLite file directly (SQLite is private to ilc_store).
   target_link_libraries(test_keyframe_store SQLite::SQLite3)
+  # The crash tests put a VFS under SQLite to stop it in a checkpoint.
+  target_link_libraries(test_loop_detector SQLite::SQLite3)
 endif()
 
 # Google Benchmark programs: benchmark/bench_<name>.cpp (they print figures; they are not tests).

@@ -1,5 +1,6 @@
 #include "intensity_loop_closure/common/binary_io.h"
 
+#include <dirent.h>
 #include <fcntl.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
@@ -135,6 +136,29 @@ void writeFileAtomic(const std::string& path, const std::vector<uint8_t>& bytes)
     ::fsync(dir);
     ::close(dir);
   }
+}
+
+uint64_t removeUnfinishedWrites(const std::string& path, std::size_t* count) {
+  const std::string dir = dirName(path);
+  const std::string prefix = path.substr(path.find_last_of('/') + 1) + ".tmp.";
+  std::size_t removed = 0;
+  uint64_t bytes = 0;
+  if (DIR* d = ::opendir(dir.c_str())) {
+    while (const dirent* e = ::readdir(d)) {
+      const std::string name = e->d_name;
+      if (name.compare(0, prefix.size(), prefix) != 0) continue;
+      const std::string file = dir + "/" + name;
+      struct stat st {};
+      const bool sized = ::lstat(file.c_str(), &st) == 0;
+      if (::unlink(file.c_str()) == 0) {
+        ++removed;
+        if (sized && S_ISREG(st.st_mode)) bytes += static_cast<uint64_t>(st.st_size);
+      }
+    }
+    ::closedir(d);
+  }
+  if (count != nullptr) *count = removed;
+  return bytes;
 }
 
 std::vector<uint8_t> makeEnvelope(const char (&magic)[9], uint32_t version,

@@ -289,6 +289,17 @@ void LoopDetector::openDatabase() {
     throw ShapeMismatch("database '" + config_.database_dir + "' was built with bev = " + was +
                         ", but this configuration has the bird's-eye view off (bev.enabled)");
   }
+  if (!config_.read_only) {
+    // This process holds the writer's lock: a temporary snapshot file is one a killed writer
+    // did not finish (the snapshot itself is the previous one, written atomically).
+    std::size_t count = 0;
+    const uint64_t bytes =
+        removeUnfinishedWrites(config_.database_dir + "/" + kSnapshotFile, &count);
+    if (count > 0) {
+      log("removed " + std::to_string(count) + " unfinished index snapshot file(s) (" +
+          std::to_string(bytes) + " bytes) that an interrupted writer left");
+    }
+  }
   keyframes_.reserve(store_->size());
   store_->forEach(0, [&](const Keyframe& k) {
     if (k.id != keyframes_.size()) {

@@ -145,7 +145,13 @@ int lockForWriting(const std::string& directory) {
   const std::string path = directory + "/" + KeyframeStore::kLockFile;
   const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (fd < 0) {
-    throw StoreError("cannot open the lock file '" + path + "': " + std::strerror(errno));
+    const int error = errno;
+    if (error == EACCES || error == EROFS) {
+      throw StoreError("database '" + directory + "' is not writable (lock file '" + path +
+                       "': " + std::strerror(error) +
+                       "): give this user write access, or open it read-only (read_only: true)");
+    }
+    throw StoreError("cannot open the lock file '" + path + "': " + std::strerror(error));
   }
   if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
     const int error = errno;

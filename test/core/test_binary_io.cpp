@@ -116,5 +116,26 @@ TEST(AtomicWrite, ReplacesTheFileAndLeavesNoTemporary) {
   std::remove(path.c_str());
 }
 
+TEST(AtomicWrite, UnfinishedTemporariesAreRemovedAndNothingElse) {
+  // What killed writers left: two temporaries of `path`; beside them files that are not.
+  const std::string path = tempPath("unfinished");
+  writeFileAtomic(path, {1, 2, 3});
+  writeFileAtomic(path + ".tmp.11", std::vector<uint8_t>(100, 7));
+  writeFileAtomic(path + ".tmp.12", std::vector<uint8_t>(20, 7));
+  writeFileAtomic(path + ".tmpx", {1});
+  writeFileAtomic(path + "2.tmp.13", {1});
+  std::size_t count = 0;
+  EXPECT_EQ(removeUnfinishedWrites(path, &count), 120U);
+  EXPECT_EQ(count, 2U);
+  EXPECT_THROW(readFile(path + ".tmp.11"), IoError);
+  EXPECT_THROW(readFile(path + ".tmp.12"), IoError);
+  EXPECT_EQ(readFile(path), (std::vector<uint8_t>{1, 2, 3}));
+  EXPECT_EQ(readFile(path + ".tmpx").size(), 1U);
+  EXPECT_EQ(readFile(path + "2.tmp.13").size(), 1U);
+  EXPECT_EQ(removeUnfinishedWrites(path, &count), 0U);
+  EXPECT_EQ(count, 0U);
+  for (const char* rest : {"", ".tmpx", "2.tmp.13"}) std::remove((path + rest).c_str());
+}
+
 }  // namespace
 }  // namespace ilc

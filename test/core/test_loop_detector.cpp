@@ -1,20 +1,32 @@
 /// Tests of the loop detector on real KITTI scans (HDL-64E, ../shared/data/kitti00): the scan
 /// against itself seen from displaced poses, the exclusion window, sessions, read-only mode, the
 /// persistent database (reopen, snapshot missing / truncated / corrupted / stale, incompatible
-/// configuration, corrupted SQLite) and a SIGKILL crash test.
+/// configuration, corrupted SQLite) and the crash tests: SIGKILL at any time, in a snapshot's
+/// write and in SQLite's checkpoint, and a database folder made read-only while running.
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <linux/capability.h>
+#include <poll.h>
 #include <signal.h>
+#include <sqlite3.h>
+#include <sys/stat.h>
+#include <sys/syscall.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <map>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -26,6 +38,8 @@
 #include "intensity_loop_closure/image/panorama_builder.h"
 #include "intensity_loop_closure/index/bow/vocabulary_training.h"
 #include "intensity_loop_closure/io/kitti_reader.h"
+#include "intensity_loop_closure/store/database_snapshot.h"
+#include "intensity_loop_closure/store/keyframe_store.h"
 #include "test_data.h"
 
 namespace ilc {
@@ -695,78 +709,479 @@ TEST(LoopDetectorMatcher, TheHammingThresholdIsPer256Bits) {
 
 // ---- crash safety ---------------------------------------------------------------------------
 
-/// The child of the crash test: runs the detector over the sequence in ILC_CRASH_CHILD_DIR and
+/// An SQLite VFS that hands everything to the default one, except that, once armed, the first
+/// write to a main database file (in WAL mode only a checkpoint writes there) is made and then
+/// its thread stops after saying so on stdout: the parent kills the process mid-checkpoint.
+namespace checkpoint_pause {
+
+sqlite3_vfs* real_vfs = nullptr;
+std::atomic<bool> armed{false};
+
+struct File {
+  sqlite3_file base;
+  sqlite3_file* real;  // the default VFS's file, just after this struct
+  bool main_db;
+};
+
+sqlite3_file* realOf(sqlite3_file* f) { return reinterpret_cast<File*>(f)->real; }
+const sqlite3_io_methods& realMethods(sqlite3_file* f) { return *realOf(f)->pMethods; }
+
+int fileWrite(sqlite3_file* f, const void* data, int amount, sqlite3_int64 offset) {
+  const int rc = realMethods(f).xWrite(realOf(f), data, amount, offset);
+  if (reinterpret_cast<File*>(f)->main_db && armed.load()) {
+    static const char line[] = "checkpoint write\n";
+    if (::write(STDOUT_FILENO, line, sizeof line - 1) < 0) ::_exit(4);
+    for (;;) ::pause();
+  }
+  return rc;
+}
+
+const sqlite3_io_methods* methods() {
+  static const sqlite3_io_methods m = [] {
+    sqlite3_io_methods io{};
+    io.iVersion = 3;
+    io.xClose = [](sqlite3_file* f) { return realMethods(f).xClose(realOf(f)); };
+    io.xRead = [](sqlite3_file* f, void* data, int amount, sqlite3_int64 offset) {
+      return realMethods(f).xRead(realOf(f), data, amount, offset);
+    };
+    io.xWrite = &fileWrite;
+    io.xTruncate = [](sqlite3_file* f, sqlite3_int64 size) {
+      return realMethods(f).xTruncate(realOf(f), size);
+    };
+    io.xSync = [](sqlite3_file* f, int flags) { return realMethods(f).xSync(realOf(f), flags); };
+    io.xFileSize = [](sqlite3_file* f, sqlite3_int64* size) {
+      return realMethods(f).xFileSize(realOf(f), size);
+    };
+    io.xLock = [](sqlite3_file* f, int lock) { return realMethods(f).xLock(realOf(f), lock); };
+    io.xUnlock = [](sqlite3_file* f, int lock) { return realMethods(f).xUnlock(realOf(f), lock); };
+    io.xCheckReservedLock = [](sqlite3_file* f, int* out) {
+      return realMethods(f).xCheckReservedLock(realOf(f), out);
+    };
+    io.xFileControl = [](sqlite3_file* f, int op, void* arg) {
+      return realMethods(f).xFileControl(realOf(f), op, arg);
+    };
+    io.xSectorSize = [](sqlite3_file* f) { return realMethods(f).xSectorSize(realOf(f)); };
+    io.xDeviceCharacteristics = [](sqlite3_file* f) {
+      return realMethods(f).xDeviceCharacteristics(realOf(f));
+    };
+    io.xShmMap = [](sqlite3_file* f, int page, int size, int extend, void volatile** out) {
+      return realMethods(f).xShmMap(realOf(f), page, size, extend, out);
+    };
+    io.xShmLock = [](sqlite3_file* f, int offset, int n, int flags) {
+      return realMethods(f).xShmLock(realOf(f), offset, n, flags);
+    };
+    io.xShmBarrier = [](sqlite3_file* f) { realMethods(f).xShmBarrier(realOf(f)); };
+    io.xShmUnmap = [](sqlite3_file* f, int remove) {
+      return realMethods(f).xShmUnmap(realOf(f), remove);
+    };
+    io.xFetch = [](sqlite3_file* f, sqlite3_int64 offset, int amount, void** out) {
+      return realMethods(f).xFetch(realOf(f), offset, amount, out);
+    };
+    io.xUnfetch = [](sqlite3_file* f, sqlite3_int64 offset, void* p) {
+      return realMethods(f).xUnfetch(realOf(f), offset, p);
+    };
+    return io;
+  }();
+  return &m;
+}
+
+/// Makes this VFS the default one of the process (before the detector opens its database).
+void install() {
+  static sqlite3_vfs vfs;
+  real_vfs = sqlite3_vfs_find(nullptr);
+  ASSERT_NE(real_vfs, nullptr);
+  ASSERT_GE(real_vfs->iVersion, 1);
+  vfs = *real_vfs;
+  vfs.pNext = nullptr;
+  vfs.zName = "ilc_checkpoint_pause";
+  vfs.szOsFile = static_cast<int>(sizeof(File)) + real_vfs->szOsFile;
+  vfs.xOpen = [](sqlite3_vfs*, const char* name, sqlite3_file* file, int flags, int* out) {
+    File* f = reinterpret_cast<File*>(file);
+    f->real = reinterpret_cast<sqlite3_file*>(f + 1);
+    f->main_db = (flags & SQLITE_OPEN_MAIN_DB) != 0;
+    const int rc = real_vfs->xOpen(real_vfs, name, f->real, flags, out);
+    // Only the default VFS's unix files are wrapped; they have methods of version 3.
+    f->base.pMethods = f->real->pMethods != nullptr ? methods() : nullptr;
+    if (f->real->pMethods != nullptr && f->real->pMethods->iVersion < 3) ::_exit(5);
+    return rc;
+  };
+  vfs.xDelete = [](sqlite3_vfs*, const char* name, int sync) {
+    return real_vfs->xDelete(real_vfs, name, sync);
+  };
+  vfs.xAccess = [](sqlite3_vfs*, const char* name, int flags, int* out) {
+    return real_vfs->xAccess(real_vfs, name, flags, out);
+  };
+  vfs.xFullPathname = [](sqlite3_vfs*, const char* name, int size, char* out) {
+    return real_vfs->xFullPathname(real_vfs, name, size, out);
+  };
+  ASSERT_EQ(sqlite3_vfs_register(&vfs, 1), SQLITE_OK);
+}
+
+}  // namespace checkpoint_pause
+
+/// Takes from this (root) process the capabilities that let it write where the file modes
+/// forbid it, so that a folder made read-only is read-only for it too.
+bool dropFileCapabilities() {
+  __user_cap_header_struct header{};
+  header.version = _LINUX_CAPABILITY_VERSION_3;
+  __user_cap_data_struct data[2] = {};
+  if (::syscall(SYS_capget, &header, data) != 0) return false;
+  for (const int cap : {CAP_DAC_OVERRIDE, CAP_DAC_READ_SEARCH, CAP_FOWNER}) {
+    data[cap / 32].effective &= ~(1U << (cap % 32));
+  }
+  return ::syscall(SYS_capset, &header, data) == 0;
+}
+
+uint64_t bytesOf(const std::string& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0 ? static_cast<uint64_t>(st.st_size) : 0;
+}
+
+void makeReadOnly(const std::string& dir, bool read_only) {
+  for (const char* name : {KeyframeStore::kFileName, "keyframes.sqlite-wal", "keyframes.sqlite-shm",
+                           KeyframeStore::kLockFile, LoopDetector::kSnapshotFile}) {
+    ::chmod((dir + "/" + name).c_str(), read_only ? 0444 : 0644);
+  }
+  ::chmod(dir.c_str(), read_only ? 0555 : 0755);
+}
+
+/// The child of the crash tests: runs the detector over the sequence in ILC_CRASH_CHILD_DIR and
 /// writes each keyframe id to stdout once process() has returned it (i.e. reported it).
+/// ILC_CRASH_CHILD_MODE: "checkpoint" stops in SQLite's checkpoint when the detector closes;
+/// "read-only" makes the folder read-only after 6 scans and goes on, then reopens it; "wait"
+/// says "opened" once the detector is open and waits for a line on stdin.
 TEST(LoopDetectorCrashChild, Run) {
   const char* dir = std::getenv("ILC_CRASH_CHILD_DIR");
-  if (dir == nullptr) GTEST_SKIP() << "only runs as the child of the crash test";
-  LoopDetector detector(databaseConfig(dir));
+  if (dir == nullptr) GTEST_SKIP() << "only runs as the child of the crash tests";
+  const char* mode_env = std::getenv("ILC_CRASH_CHILD_MODE");
+  const std::string mode = mode_env != nullptr ? mode_env : "";
+  if (mode == "checkpoint") checkpoint_pause::install();
+  if (mode == "read-only" && ::geteuid() == 0) {
+    ASSERT_TRUE(dropFileCapabilities());
+  }
+  auto detector =
+      std::make_unique<LoopDetector>(databaseConfig(dir), nullptr, [](const std::string& line) {
+        std::printf("warning: %s\n", line.c_str());
+        std::fflush(stdout);
+      });
+  if (mode == "wait") {
+    // The parent prepares the folder after the detector has opened it (and removed what an
+    // earlier writer left there).
+    std::printf("opened\n");
+    std::fflush(stdout);
+    char go[8];
+    if (std::fgets(go, sizeof go, stdin) == nullptr) ::_exit(6);
+  }
   const Sequence& seq = sequence();
   for (std::size_t i = 0; i < seq.scans.size(); ++i) {
-    const DetectionResult r = detector.process(seq.scans[i].view(), static_cast<double>(i));
-    std::printf("reported %llu\n", static_cast<unsigned long long>(r.keyframe_id));
+    if (mode == "read-only" && i == 6) {
+      makeReadOnly(dir, true);
+      std::printf("folder made read-only\n");
+    }
+    const DetectionResult r = detector->process(seq.scans[i].view(), static_cast<double>(i));
+    std::printf("reported %llu persisted %d\n", static_cast<unsigned long long>(r.keyframe_id),
+                r.persisted ? 1 : 0);
     std::fflush(stdout);
   }
-  // Never reached in the test: the parent kills it first; the sleep keeps it alive until then.
+  if (mode == "checkpoint") checkpoint_pause::armed = true;
+  // Closing writes the index snapshot, and the last connection's close checkpoints the WAL
+  // into the database file.
+  detector.reset();
+  std::printf("closed\n");
+  std::fflush(stdout);
+  if (mode == "read-only") {
+    try {
+      LoopDetector writer(databaseConfig(dir));
+      std::printf("writer opened\n");
+    } catch (const std::exception& e) {
+      std::printf("writer refused: %s\n", e.what());
+    }
+    LoopDetectorConfig ro = databaseConfig(dir);
+    ro.read_only = true;
+    try {
+      LoopDetector reader(ro);
+      std::printf("reader opened %zu\n", reader.size());
+    } catch (const std::exception& e) {
+      std::printf("reader refused: %s\n", e.what());
+    }
+    std::fflush(stdout);
+    return;
+  }
+  // Never reached in the tests: the parent kills it first; the sleep keeps it alive until then.
   ::sleep(60);
+}
+
+/// A child process running LoopDetectorCrashChild.Run, and what it wrote.
+class CrashChild {
+ public:
+  CrashChild(const std::string& dir, const std::string& mode) {
+    int out[2];
+    int in[2];
+    if (::pipe(out) != 0 || ::pipe(in) != 0) throw std::runtime_error("pipe");
+    pid_ = ::fork();
+    if (pid_ < 0) throw std::runtime_error("fork");
+    if (pid_ == 0) {
+      ::dup2(out[1], STDOUT_FILENO);
+      ::dup2(in[0], STDIN_FILENO);
+      for (const int fd : {out[0], out[1], in[0], in[1]}) ::close(fd);
+      ::setenv("ILC_CRASH_CHILD_DIR", dir.c_str(), 1);
+      ::setenv("ILC_CRASH_CHILD_MODE", mode.c_str(), 1);
+      ::execl("/proc/self/exe", "test_loop_detector", "--gtest_filter=LoopDetectorCrashChild.Run",
+              static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+    ::close(out[1]);
+    ::close(in[0]);
+    out_ = ::fdopen(out[0], "r");
+    in_ = in[1];
+  }
+  ~CrashChild() {
+    if (pid_ > 0 && !reaped_) kill();
+    if (out_ != nullptr) std::fclose(out_);
+    ::close(in_);
+  }
+  pid_t pid() const { return pid_; }
+  /// Lets a child in mode "wait" go on.
+  void go() {
+    if (::write(in_, "go\n", 3) != 3) throw std::runtime_error("cannot write to the child");
+  }
+
+  /// Reads lines until one starts with @p prefix (true) or the child's output ends (false).
+  bool readUntil(const std::string& prefix) {
+    char line[4096];
+    while (std::fgets(line, sizeof line, out_) != nullptr) {
+      const std::string l(line);
+      lines_.push_back(l);
+      unsigned long long id = 0;
+      int persisted = 0;
+      if (std::sscanf(line, "reported %llu persisted %d", &id, &persisted) == 2) {
+        reported_.push_back(id);
+        if (persisted == 1) persisted_.push_back(id);
+      }
+      if (!prefix.empty() && l.compare(0, prefix.size(), prefix) == 0) return true;
+    }
+    return false;
+  }
+  /// Reads until @p n keyframes were reported; false if the output ended first.
+  bool readReports(std::size_t n) {
+    while (reported_.size() < n) {
+      if (!readUntil("reported ")) return false;
+    }
+    return true;
+  }
+  /// SIGKILLs the child, reads what it had written before and reaps it; true if the signal
+  /// killed it.
+  bool kill() {
+    ::kill(pid_, SIGKILL);
+    readUntil("");
+    return WIFSIGNALED(reap());
+  }
+  /// Waits for the child and reads all it wrote; returns its wait status.
+  int finish() {
+    readUntil("");
+    return reap();
+  }
+  const std::vector<uint64_t>& reported() const { return reported_; }
+  const std::vector<uint64_t>& persisted() const { return persisted_; }
+  std::size_t count(const std::string& text) const {
+    return static_cast<std::size_t>(std::count_if(lines_.begin(), lines_.end(), [&](const auto& l) {
+      return l.find(text) != std::string::npos;
+    }));
+  }
+  /// The lines that hold @p text (all of them without).
+  std::string lines(const std::string& text = "") const {
+    std::string all;
+    for (const auto& l : lines_) {
+      if (l.find(text) != std::string::npos) all += l;
+    }
+    return all;
+  }
+  std::string output() const { return lines(); }
+
+ private:
+  int reap() {
+    int status = 0;
+    ::waitpid(pid_, &status, 0);
+    reaped_ = true;
+    return status;
+  }
+  pid_t pid_ = -1;
+  FILE* out_ = nullptr;
+  int in_ = -1;
+  bool reaped_ = false;
+  std::vector<std::string> lines_;
+  std::vector<uint64_t> reported_;
+  std::vector<uint64_t> persisted_;
+};
+
+/// Every reported keyframe of @p dir is there, with its stamp (session @p first on, stamps 0, 1,
+/// ...), perhaps one more (the one being committed); the store verifies. Returns the count.
+std::size_t expectReportedKeyframesKept(const std::string& dir, std::size_t first,
+                                        const std::vector<uint64_t>& reported,
+                                        std::vector<std::string>* log) {
+  for (std::size_t i = 0; i < reported.size(); ++i) EXPECT_EQ(reported[i], first + i);
+  LoopDetector reopened(databaseConfig(dir), [&](const std::string& l) { log->push_back(l); });
+  EXPECT_GE(reopened.size(), first + reported.size());
+  EXPECT_LE(reopened.size(), first + reported.size() + 1);
+  for (std::size_t i = first; i < reopened.size(); ++i) {
+    EXPECT_EQ(reopened.keyframe(i).stamp, double(i - first));
+  }
+  KeyframeStore store(dir, reopened.shape(), KeyframeStore::Mode::kReadOnly);
+  const StoreReport report = store.verify();
+  EXPECT_TRUE(report.problems.empty()) << report.problems.front();
+  return reopened.size();
+}
+
+/// A database with the same history and no crash: @p first scans, then, as a second session,
+/// the sequence from its start up to @p total keyframes, then one more writer's start.
+std::string uninterrupted(std::size_t first, std::size_t total) {
+  const std::string reference = tempDir();
+  if (first > 0) fill(reference, first);
+  fill(reference, total - first);
+  { LoopDetector writer(databaseConfig(reference)); }
+  return reference;
 }
 
 TEST_F(LoopDetectorTest, SigkillMidRunLosesNothingThatWasReported) {
   for (const std::size_t kill_after : {1U, 5U, 9U}) {
     SCOPED_TRACE("killed after " + std::to_string(kill_after) + " reports");
     const std::string dir = tempDir();
-    int out[2];
-    ASSERT_EQ(::pipe(out), 0);
-    const pid_t child = ::fork();
-    ASSERT_GE(child, 0);
-    if (child == 0) {
-      ::dup2(out[1], STDOUT_FILENO);
-      ::close(out[0]);
-      ::close(out[1]);
-      ::setenv("ILC_CRASH_CHILD_DIR", dir.c_str(), 1);
-      ::execl("/proc/self/exe", "test_loop_detector", "--gtest_filter=LoopDetectorCrashChild.Run",
-              static_cast<char*>(nullptr));
-      ::_exit(127);
-    }
-    ::close(out[1]);
-    FILE* lines = ::fdopen(out[0], "r");
-    std::size_t reported = 0;
-    char line[256];
-    while (reported < kill_after && std::fgets(line, sizeof line, lines) != nullptr) {
-      unsigned long long id = 0;
-      if (std::sscanf(line, "reported %llu", &id) == 1) {
-        EXPECT_EQ(id, reported);
-        ++reported;
-      }
-    }
+    CrashChild child(dir, "");
+    ASSERT_TRUE(child.readReports(kill_after)) << child.output();
     // The child may be in the middle of the next scan (extraction, commit or snapshot).
-    ::kill(child, SIGKILL);
-    int status = 0;
-    ::waitpid(child, &status, 0);
-    std::fclose(lines);
-    ASSERT_TRUE(WIFSIGNALED(status)) << "child exited with " << status;
-    ASSERT_EQ(reported, kill_after);
-
-    // Reopened: every reported keyframe is there (and perhaps the one being committed).
+    ASSERT_TRUE(child.kill()) << child.output();
     std::vector<std::string> log;
-    LoopDetectorConfig ro = databaseConfig(dir);
-    ro.read_only = true;
-    auto reopened =
-        std::make_unique<LoopDetector>(ro, [&](const std::string& l) { log.push_back(l); });
-    ASSERT_GE(reopened->size(), kill_after);
-    ASSERT_LE(reopened->size(), kill_after + 1);
-    const std::size_t stored = reopened->size();
-    for (std::size_t i = 0; i < stored; ++i) EXPECT_EQ(reopened->keyframe(i).stamp, double(i));
-    KeyframeStore store(dir, reopened->shape(), KeyframeStore::Mode::kReadOnly);
-    EXPECT_TRUE(store.verify().problems.empty());
-
+    const std::size_t stored = expectReportedKeyframesKept(dir, 0, child.reported(), &log);
     // The index (snapshot, if one was written, plus the replayed keyframes) answers as one
     // built from the same scans without a crash.
-    reopened.reset();
-    const std::string reference = tempDir();
-    fill(reference, stored);
-    EXPECT_EQ(answers(dir, nullptr), answers(reference, nullptr));
+    EXPECT_EQ(answers(dir, nullptr), answers(uninterrupted(0, stored), nullptr));
   }
+}
+
+TEST_F(LoopDetectorTest, SigkillDuringASnapshotWriteKeepsThePreviousSnapshotAndLosesNothing) {
+  // A first session of 4 keyframes and its snapshot; the second one's periodic snapshot (at 8
+  // keyframes, snapshot_interval 4) goes to its temporary file, here a FIFO of 4 KB, which this
+  // test reads 4 KB of: the writer's thread is then in the middle of writing, and the process
+  // is killed.
+  const std::string dir = tempDir();
+  fill(dir, 4);
+  const std::string snapshot = dir + "/" + LoopDetector::kSnapshotFile;
+  ASSERT_EQ(readIndexSnapshot(snapshot).covered, 4U);
+  CrashChild child(dir, "wait");
+  ASSERT_TRUE(child.readUntil("opened")) << child.output();
+  const std::string fifo = snapshot + ".tmp." + std::to_string(child.pid());
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0644), 0) << std::strerror(errno);
+  const int fd = ::open(fifo.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  ASSERT_GE(fd, 0) << std::strerror(errno);
+  const int pipe_bytes = ::fcntl(fd, F_SETPIPE_SZ, 4096);
+  ASSERT_GT(pipe_bytes, 0) << std::strerror(errno);
+  child.go();
+  std::vector<uint8_t> written;
+  const auto read_available = [&]() {
+    uint8_t buf[4096];
+    const ssize_t n = ::read(fd, buf, sizeof buf);
+    if (n > 0) written.insert(written.end(), buf, buf + n);
+    return n;
+  };
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (written.size() < 4096 && std::chrono::steady_clock::now() < deadline) {
+    pollfd p{fd, POLLIN, 0};
+    ::poll(&p, 1, 100);
+    if (read_available() <= 0) ::usleep(1000);
+  }
+  // While the write is stuck, the scans go on: ids 4..10 are reported; id 11 is the 12th
+  // keyframe, whose next snapshot waits for this one.
+  const bool went_on = written.size() >= 4096 && child.readReports(7);
+  const bool killed = child.kill();
+  ASSERT_GE(written.size(), 4096U) << "the snapshot was not started: " << child.output();
+  ASSERT_TRUE(went_on) << child.output();
+  ASSERT_TRUE(killed) << child.output();
+  // What the writer had put into the pipe before the kill; all of it is what a regular file
+  // would hold.
+  while (read_available() > 0) {
+  }
+  ::close(fd);
+  ASSERT_EQ(::unlink(fifo.c_str()), 0);
+  {
+    std::ofstream partial(fifo, std::ios::binary);
+    partial.write(reinterpret_cast<const char*>(written.data()),
+                  static_cast<std::streamsize>(written.size()));
+  }
+  const std::size_t reported = child.reported().size();
+  ASSERT_EQ(reported, 7U) << child.output();
+
+  std::vector<std::string> log;
+  const std::size_t stored = expectReportedKeyframesKept(dir, 4, child.reported(), &log);
+  // The unfinished file is removed, and the snapshot of the first session is the one loaded.
+  EXPECT_FALSE(pathExists(fifo));
+  EXPECT_TRUE(anyContains(log, "removed 1 unfinished index snapshot file(s) (" +
+                                   std::to_string(written.size()) + " bytes)"))
+      << ::testing::PrintToString(log);
+  EXPECT_TRUE(anyContains(log, "index snapshot covers 4 keyframes: replayed the " +
+                                   std::to_string(stored - 4) + " stored after it"))
+      << ::testing::PrintToString(log);
+  const std::string reference = uninterrupted(4, stored);
+  // The write was interrupted: a whole snapshot of 8 keyframes is larger than what it wrote.
+  {
+    const std::string whole = tempDir();
+    fill(whole, 4);
+    fill(whole, 4);
+    const uint64_t whole_bytes = bytesOf(whole + "/" + LoopDetector::kSnapshotFile);
+    EXPECT_LT(written.size(), whole_bytes);
+    std::printf("[ measured ] killed after %zu of %llu snapshot bytes, %zu keyframes reported\n",
+                written.size(), static_cast<unsigned long long>(whole_bytes), reported);
+  }
+  EXPECT_EQ(answers(dir, nullptr), answers(reference, nullptr));
+}
+
+TEST_F(LoopDetectorTest, SigkillDuringSqlitesCheckpointLosesNothing) {
+  // The child's SQLite stops in the first write to the database file after the last scan, i.e.
+  // in the checkpoint of the WAL when the detector closes, and is killed there.
+  const std::string dir = tempDir();
+  CrashChild child(dir, "checkpoint");
+  ASSERT_TRUE(child.readUntil("checkpoint write")) << child.output();
+  ASSERT_TRUE(child.kill()) << child.output();
+  ASSERT_EQ(child.reported().size(), sequence().scans.size());
+  EXPECT_EQ(child.count("closed"), 0U);
+  // The WAL is still there (a finished close removes it): the database file is half updated.
+  const std::string db = dir + "/" + KeyframeStore::kFileName;
+  const uint64_t wal = bytesOf(db + "-wal");
+  ASSERT_GT(wal, 0U);
+  std::printf("[ measured ] killed in the checkpoint: %llu bytes of WAL, %llu of database\n",
+              static_cast<unsigned long long>(wal), static_cast<unsigned long long>(bytesOf(db)));
+  std::vector<std::string> log;
+  const std::size_t stored = expectReportedKeyframesKept(dir, 0, child.reported(), &log);
+  EXPECT_EQ(stored, sequence().scans.size());
+  EXPECT_EQ(answers(dir, nullptr), answers(uninterrupted(0, stored), nullptr));
+}
+
+TEST_F(LoopDetectorTest, AFolderMadeReadOnlyWhileRunningLosesNothingAndOpensReadOnlyAfter) {
+  // After 6 scans the child (root without the capabilities that override file modes, or
+  // another user) makes the database folder and its files read-only and goes on. Linux keeps
+  // the files it has open writable (a remount read-only is refused while they are open): the
+  // keyframes are still committed; new files (the snapshot's) cannot be made.
+  const std::string dir = tempDir();
+  CrashChild child(dir, "read-only");
+  const int status = child.finish();
+  makeReadOnly(dir, false);
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status << child.output();
+  ASSERT_EQ(child.count("folder made read-only"), 1U) << child.output();
+  // It went on: every scan was reported, and the snapshot's failure was reached.
+  ASSERT_EQ(child.reported().size(), sequence().scans.size()) << child.output();
+  EXPECT_GE(child.count("could not write the index snapshot"), 1U) << child.output();
+  EXPECT_EQ(child.persisted(), child.reported()) << child.output();
+  // Afterwards a writer is refused with a reason; a reader opens it and has every keyframe.
+  EXPECT_EQ(child.count("writer refused: database '" + dir + "' is not writable"), 1U)
+      << child.output();
+  EXPECT_EQ(child.count("open it read-only (read_only: true)"), 1U) << child.output();
+  EXPECT_EQ(child.count("reader opened " + std::to_string(sequence().scans.size())), 1U)
+      << child.output();
+  std::printf("[ measured ] %zu snapshot failures; %s", child.count("could not write"),
+              child.lines("writer refused").c_str());
+  std::vector<std::string> log;
+  const std::size_t stored = expectReportedKeyframesKept(dir, 0, child.reported(), &log);
+  EXPECT_EQ(stored, sequence().scans.size());
+  EXPECT_EQ(answers(dir, nullptr), answers(uninterrupted(0, stored), nullptr));
 }
 
 }  // namespace

@@ -125,6 +125,12 @@ std::vector<uint8_t> readFile(const std::string& path);
 /// never a partial one. Throws IoError.
 void writeFileAtomic(const std::string& path, const std::vector<uint8_t>& bytes);
 
+/// @brief Removes the temporary files that interrupted writeFileAtomic() calls for @p path left
+/// beside it (`<path>.tmp.<pid>`: a process killed while writing). Only the one process that
+/// writes @p path may call it (e.g. the holder of the database's lock).
+/// @return the bytes removed; @p count, when not null, receives the number of files.
+uint64_t removeUnfinishedWrites(const std::string& path, std::size_t* count = nullptr);
+
 /// @brief The envelope of every file format: 8-byte magic, uint32 version, uint64 payload size,
 /// payload, uint32 CRC-32 of the payload. Written atomically.
 /// @param magic exactly 8 characters, e.g. "ILCHBST1".
