@@ -8,6 +8,7 @@
 // measurement, not a test: nothing here asserts.
 //
 //   soak_detector [--scans N] [--distinct M] [--dir DIR] [--config YAML] [--bev]
+//   soak_detector --reopen DIR [--config YAML] [--bev]   (only the time to reopen DIR)
 //
 // Defaults: 36000 scans, 400 distinct ones (the first 40 s of the default town drive), the
 // package's config/loop_closure.yaml with keyframe.min_distance 0 and the bird's-eye view off
@@ -65,6 +66,7 @@ struct Options {
   std::string dir;
   std::string config;
   bool bev = false;
+  bool reopen_only = false;
 };
 
 Options parse(int argc, char** argv) {
@@ -88,10 +90,13 @@ Options parse(int argc, char** argv) {
       o.config = next();
     } else if (a == "--bev") {
       o.bev = true;
+    } else if (a == "--reopen") {
+      o.dir = next();
+      o.reopen_only = true;
     } else {
       std::fprintf(stderr,
                    "usage: soak_detector [--scans N] [--distinct M] [--dir DIR] [--config YAML] "
-                   "[--bev]\n");
+                   "[--bev] | --reopen DIR [--config YAML] [--bev]\n");
       std::exit(a == "--help" || a == "-h" ? 0 : 2);
     }
   }
@@ -118,6 +123,14 @@ int main(int argc, char** argv) {
   config.keyframe.max_interval = 0.0;
   config.bev.enabled = o.bev;
   config.database_dir = dir;
+  if (o.reopen_only) {
+    // The database of an earlier soak (--dir): only the time to open it again.
+    const auto t_open = Clock::now();
+    LoopDetector again(config);
+    std::printf("reopen: %zu keyframes in %.2f s (goal <= 1 s)\n", again.size(),
+                secondsSince(t_open));
+    return 0;
+  }
 
   // The drive: the first `distinct` scans of the default town route, rendered once.
   std::printf("soak: rendering %zu scans of the default drive (%s)\n", o.distinct,

@@ -57,21 +57,9 @@ void BinaryReader::fail(const std::string& message) const {
   throw FormatError(what_ + ": " + message + " (at byte " + std::to_string(position_) + ")");
 }
 
-void BinaryReader::getBytes(void* out, std::size_t size) {
-  const uint8_t* src = take(size);
-  if (size > 0) {
-    std::memcpy(out, src, size);
-  }
-}
-
-const uint8_t* BinaryReader::take(std::size_t size) {
-  if (size > remaining()) {
-    fail("truncated: " + std::to_string(size) + " bytes needed, " + std::to_string(remaining()) +
-         " left");
-  }
-  const uint8_t* here = data_ + position_;
-  position_ += size;
-  return here;
+void BinaryReader::failTruncated(std::size_t size) const {
+  fail("truncated: " + std::to_string(size) + " bytes needed, " + std::to_string(remaining()) +
+       " left");
 }
 
 std::string BinaryReader::getString(std::size_t max_length) {

@@ -107,24 +107,40 @@ std::string closureSource(const LoopClosure& closure) {
   return closure.bev_guided ? "bev_guided" : "panorama";
 }
 
-StoredKeyframe toStoredKeyframe(uint64_t id, uint32_t session, double stamp,
-                                const std::optional<Eigen::Isometry3d>& pose,
-                                const Features& features) {
+namespace {
+
+StoredKeyframe storedKeyframe(uint64_t id, uint32_t session, double stamp,
+                              const std::optional<Eigen::Isometry3d>& pose, cv::Mat descriptors,
+                              const std::vector<Keypoint>& keypoints) {
   StoredKeyframe k;
   k.id = id;
   k.session = session;
   k.stamp = stamp;
   k.pose = pose;
-  // A copy: the caller keeps the features (DetectionResult::features) and may change them.
-  k.descriptors = features.descriptors.clone();
+  k.descriptors = std::move(descriptors);
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  k.points.reserve(features.size());
-  k.pixels.reserve(features.size());
-  for (const Keypoint& kp : features.keypoints) {
+  k.points.reserve(keypoints.size());
+  k.pixels.reserve(keypoints.size());
+  for (const Keypoint& kp : keypoints) {
     k.points.push_back(kp.has_point ? kp.point : cv::Point3f(nan, nan, nan));
     k.pixels.push_back(kp.pixel);
   }
   return k;
+}
+
+}  // namespace
+
+StoredKeyframe toStoredKeyframe(uint64_t id, uint32_t session, double stamp,
+                                const std::optional<Eigen::Isometry3d>& pose,
+                                const Features& features) {
+  // A copy: the caller keeps the features (DetectionResult::features) and may change them.
+  return storedKeyframe(id, session, stamp, pose, features.descriptors.clone(), features.keypoints);
+}
+
+StoredKeyframe toStoredKeyframe(uint64_t id, uint32_t session, double stamp,
+                                const std::optional<Eigen::Isometry3d>& pose, Features&& features) {
+  return storedKeyframe(id, session, stamp, pose, std::move(features.descriptors),
+                        features.keypoints);
 }
 
 /// The retrieval index: one of the two kinds, and the bird's-eye HBST when bev.enabled.
@@ -301,21 +317,21 @@ void LoopDetector::openDatabase() {
     }
   }
   keyframes_.reserve(store_->size());
-  store_->forEach(0, [&](const Keyframe& k) {
+  store_->forEach(0, [&](Keyframe& k) {
     if (k.id != keyframes_.size()) {
       throw StoreError("database '" + config_.database_dir +
                        "': keyframe ids are not contiguous (" + std::to_string(k.id) + " after " +
                        std::to_string(keyframes_.size()) + ")");
     }
-    keyframes_.push_back(toStoredKeyframe(k.id, k.session, k.stamp, k.pose, k.features));
-    keyframes_.back().cloud = k.cloud;
-    keyframes_.back().frame_id = k.frame_id;
+    keyframes_.push_back(toStoredKeyframe(k.id, k.session, k.stamp, k.pose, std::move(k.features)));
+    keyframes_.back().cloud = std::move(k.cloud);
+    keyframes_.back().frame_id = std::move(k.frame_id);
     if (config_.bev.enabled) {
       if (!k.bev) {
         throw StoreError("database '" + config_.database_dir + "': keyframe " +
                          std::to_string(k.id) + " has no bird's-eye features");
       }
-      keyframes_.back().bev = *k.bev;
+      keyframes_.back().bev = std::move(*k.bev);
     }
   });
   loadIndex();

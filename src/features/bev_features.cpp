@@ -68,7 +68,11 @@ std::vector<uint8_t> encodeBevFeatures(const BevFeatures& features) {
 }
 
 BevFeatures decodeBevFeatures(const std::vector<uint8_t>& bytes, const std::string& what) {
-  BinaryReader in(bytes, what);
+  return decodeBevFeatures(bytes.data(), bytes.size(), what);
+}
+
+BevFeatures decodeBevFeatures(const uint8_t* data, std::size_t size, const std::string& what) {
+  BinaryReader in(data, size, what);
   if (in.get<uint32_t>() != kBevFeaturesVersion) in.fail("unsupported bird's-eye features version");
   BevFeatures f;
   f.ground_z = in.get<float>();

@@ -19,6 +19,16 @@ constexpr uint32_t kFeaturesVersion = 1;
 // 2: the cloud column, 3: the bev column, 4: the frame_id column
 constexpr const char* kSchemaVersion = "4";
 
+/// Bytes of a row's column, or of a buffer: a view, no copy.
+struct Bytes {
+  const uint8_t* data = nullptr;
+  std::size_t size = 0;
+  Bytes() = default;
+  Bytes(const uint8_t* d, std::size_t n) : data(d), size(n) {}
+  Bytes(const std::vector<uint8_t>& v) : data(v.data()), size(v.size()) {}  // NOLINT: implicit
+  bool empty() const { return size == 0; }
+};
+
 /// A prepared statement that finalises itself.
 class Statement {
  public:
@@ -55,9 +65,14 @@ class Statement {
     return t == nullptr ? std::string() : std::string(reinterpret_cast<const char*>(t));
   }
   std::vector<uint8_t> blob(int col) const {
+    const Bytes b = view(col);
+    return std::vector<uint8_t>(b.data, b.data + b.size);
+  }
+  /// The column's bytes in SQLite's buffer: valid until the next step() (no copy).
+  Bytes view(int col) const {
     const auto* p = static_cast<const uint8_t*>(sqlite3_column_blob(stmt_, col));
     const int n = sqlite3_column_bytes(stmt_, col);
-    return p == nullptr ? std::vector<uint8_t>() : std::vector<uint8_t>(p, p + n);
+    return p == nullptr ? Bytes{} : Bytes{p, static_cast<std::size_t>(n)};
   }
 
  private:
@@ -78,8 +93,8 @@ std::vector<uint8_t> encodePose(const Eigen::Isometry3d& pose) {
   return out.release();
 }
 
-Eigen::Isometry3d decodePose(const std::vector<uint8_t>& bytes, const std::string& what) {
-  BinaryReader in(bytes, what);
+Eigen::Isometry3d decodePose(Bytes bytes, const std::string& what) {
+  BinaryReader in(bytes.data, bytes.size, what);
   double v[7];
   for (double& x : v) x = in.get<double>();
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
@@ -90,26 +105,23 @@ Eigen::Isometry3d decodePose(const std::vector<uint8_t>& bytes, const std::strin
 
 /// Over every column; an empty (NULL) bev or frame_id column adds nothing, so rows of schemas 2
 /// and 3 still match.
-uint32_t rowChecksum(double stamp, int64_t session, const std::vector<uint8_t>& pose,
-                     const std::vector<uint8_t>& features, const std::vector<uint8_t>& cloud,
-                     const std::vector<uint8_t>& bev, const std::string& frame_id) {
+uint32_t rowChecksum(double stamp, int64_t session, Bytes pose, Bytes features, Bytes cloud,
+                     Bytes bev, const std::string& frame_id) {
   uint32_t crc = crc32(&stamp, sizeof(stamp));
   crc = crc32(&session, sizeof(session), crc);
-  crc = crc32(pose.data(), pose.size(), crc);
-  crc = crc32(features.data(), features.size(), crc);
-  crc = crc32(cloud.data(), cloud.size(), crc);
-  crc = crc32(bev.data(), bev.size(), crc);
+  crc = crc32(pose.data, pose.size, crc);
+  crc = crc32(features.data, features.size, crc);
+  crc = crc32(cloud.data, cloud.size, crc);
+  crc = crc32(bev.data, bev.size, crc);
   return crc32(frame_id.data(), frame_id.size(), crc);
 }
 
 /// The checksum that builds before schema 3 wrote: their CRC restarted from 0 at every empty
 /// part (zlib's answer to a null buffer), so a row without a cloud got 0. Such rows are still
 /// read; rows written now carry rowChecksum().
-uint32_t legacyRowChecksum(double stamp, int64_t session, const std::vector<uint8_t>& pose,
-                           const std::vector<uint8_t>& features,
-                           const std::vector<uint8_t>& cloud) {
-  const auto part = [](const std::vector<uint8_t>& bytes, uint32_t crc) {
-    return bytes.empty() ? 0U : crc32(bytes.data(), bytes.size(), crc);
+uint32_t legacyRowChecksum(double stamp, int64_t session, Bytes pose, Bytes features, Bytes cloud) {
+  const auto part = [](Bytes bytes, uint32_t crc) {
+    return bytes.empty() ? 0U : crc32(bytes.data, bytes.size, crc);
   };
   uint32_t crc = crc32(&stamp, sizeof(stamp));
   crc = crc32(&session, sizeof(session), crc);
@@ -124,13 +136,13 @@ std::vector<uint8_t> encodeCloud(const std::vector<cv::Point3f>& cloud) {
   return bytes;
 }
 
-std::vector<cv::Point3f> decodeCloud(const std::vector<uint8_t>& bytes, const std::string& what) {
-  if (bytes.size() % sizeof(cv::Point3f) != 0) {
-    throw StoreError(what + ": cloud of " + std::to_string(bytes.size()) +
+std::vector<cv::Point3f> decodeCloud(Bytes bytes, const std::string& what) {
+  if (bytes.size % sizeof(cv::Point3f) != 0) {
+    throw StoreError(what + ": cloud of " + std::to_string(bytes.size) +
                      " bytes is not a whole number of points");
   }
-  std::vector<cv::Point3f> cloud(bytes.size() / sizeof(cv::Point3f));
-  if (!cloud.empty()) std::memcpy(cloud.data(), bytes.data(), bytes.size());
+  std::vector<cv::Point3f> cloud(bytes.size / sizeof(cv::Point3f));
+  if (!cloud.empty()) std::memcpy(cloud.data(), bytes.data, bytes.size);
   return cloud;
 }
 
@@ -213,7 +225,11 @@ std::vector<uint8_t> encodeFeatures(const Features& features) {
 }
 
 Features decodeFeatures(const std::vector<uint8_t>& bytes, const std::string& what) {
-  BinaryReader in(bytes, what);
+  return decodeFeatures(bytes.data(), bytes.size(), what);
+}
+
+Features decodeFeatures(const uint8_t* data, std::size_t size, const std::string& what) {
+  BinaryReader in(data, size, what);
   if (in.get<uint32_t>() != kFeaturesVersion) in.fail("unsupported features version");
   Features f;
   f.format.kind = static_cast<DescriptorKind>(in.get<uint8_t>());
@@ -489,12 +505,13 @@ Keyframe rowToKeyframe(const Statement& s, const std::string& what) {
   k.id = static_cast<uint64_t>(s.integer(0));
   k.session = static_cast<uint32_t>(s.integer(1));
   k.stamp = s.real(2);
-  const std::vector<uint8_t> pose = s.isNull(3) ? std::vector<uint8_t>() : s.blob(3);
-  const std::vector<uint8_t> features = s.blob(4);
+  // Views of SQLite's buffers (valid until the next step): checksummed and decoded in place.
+  const Bytes pose = s.isNull(3) ? Bytes{} : s.view(3);
+  const Bytes features = s.view(4);
   const auto stored = static_cast<uint32_t>(s.integer(5));
-  const std::vector<uint8_t> cloud = s.isNull(6) ? std::vector<uint8_t>() : s.blob(6);
+  const Bytes cloud = s.isNull(6) ? Bytes{} : s.view(6);
   const bool has_bev = !s.isNull(7);
-  const std::vector<uint8_t> bev = has_bev ? s.blob(7) : std::vector<uint8_t>();
+  const Bytes bev = has_bev ? s.view(7) : Bytes{};
   k.frame_id = s.isNull(8) ? std::string() : s.text(8);
   const std::string name = what + " keyframe " + std::to_string(k.id);
   const auto session = static_cast<int64_t>(k.session);
@@ -505,8 +522,8 @@ Keyframe rowToKeyframe(const Statement& s, const std::string& what) {
   if (!pose.empty()) k.pose = decodePose(pose, name);
   k.cloud = decodeCloud(cloud, name);
   try {
-    k.features = decodeFeatures(features, name);
-    if (has_bev) k.bev = decodeBevFeatures(bev, name + " bird's-eye features");
+    k.features = decodeFeatures(features.data, features.size, name);
+    if (has_bev) k.bev = decodeBevFeatures(bev.data, bev.size, name + " bird's-eye features");
   } catch (const FormatError& e) {
     throw StoreError(e.what());
   }
@@ -523,12 +540,14 @@ Keyframe KeyframeStore::get(uint64_t id) const {
   return rowToKeyframe(s, what());
 }
 
-void KeyframeStore::forEach(uint64_t first,
-                            const std::function<void(const Keyframe&)>& visit) const {
+void KeyframeStore::forEach(uint64_t first, const std::function<void(Keyframe&)>& visit) const {
   Statement s(db_, "SELECT id, session, stamp, pose, features, checksum, cloud, " + bev_column_ +
                        ", " + frame_column_ + " FROM keyframes WHERE id >= ? ORDER BY id");
   s.bind(1, static_cast<int64_t>(first));
-  while (s.step()) visit(rowToKeyframe(s, what()));
+  while (s.step()) {
+    Keyframe k = rowToKeyframe(s, what());
+    visit(k);
+  }
 }
 
 StoreReport KeyframeStore::verify() const {

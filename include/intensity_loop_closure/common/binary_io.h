@@ -87,9 +87,18 @@ class BinaryReader {
     return value;
   }
   /// @brief Copies @p size bytes out, or throws FormatError when fewer remain.
-  void getBytes(void* out, std::size_t size);
+  void getBytes(void* out, std::size_t size) {
+    const uint8_t* src = take(size);
+    if (size > 0) std::memcpy(out, src, size);
+  }
   /// @brief Returns a pointer to the next @p size bytes and skips them (zero-copy bulk reads).
-  const uint8_t* take(std::size_t size);
+  /// Inline: the decoders read a few bytes at a time.
+  const uint8_t* take(std::size_t size) {
+    if (size > remaining()) failTruncated(size);
+    const uint8_t* here = data_ + position_;
+    position_ += size;
+    return here;
+  }
   /// @brief Reads a length-prefixed string of at most @p max_length bytes.
   std::string getString(std::size_t max_length = 1 << 20);
   /// @brief Reads a length-prefixed vector of at most @p max_count elements.
@@ -111,6 +120,8 @@ class BinaryReader {
   [[noreturn]] void fail(const std::string& message) const;
 
  private:
+  [[noreturn]] void failTruncated(std::size_t size) const;
+
   const uint8_t* data_;
   std::size_t size_;
   std::size_t position_ = 0;

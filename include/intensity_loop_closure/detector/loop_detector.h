@@ -434,9 +434,12 @@ class LoopDetector {
   std::function<void(uint64_t)> index_fault_;
 };
 
-/// @brief The keyframe of @p features as the detector stores it.
+/// @brief The keyframe of @p features as the detector stores it (a copy of their descriptors).
 StoredKeyframe toStoredKeyframe(uint64_t id, uint32_t session, double stamp,
                                 const std::optional<Eigen::Isometry3d>& pose,
                                 const Features& features);
+/// @brief The same, taking @p features' descriptors over (no copy).
+StoredKeyframe toStoredKeyframe(uint64_t id, uint32_t session, double stamp,
+                                const std::optional<Eigen::Isometry3d>& pose, Features&& features);
 
 }  // namespace ilc

@@ -46,5 +46,7 @@ class BevExtractor {
 std::vector<uint8_t> encodeBevFeatures(const BevFeatures& features);
 /// @brief Throws std::runtime_error naming @p what for bytes that do not decode.
 BevFeatures decodeBevFeatures(const std::vector<uint8_t>& bytes, const std::string& what);
+/// @brief The same from @p size bytes at @p data.
+BevFeatures decodeBevFeatures(const uint8_t* data, std::size_t size, const std::string& what);
 
 }  // namespace ilc

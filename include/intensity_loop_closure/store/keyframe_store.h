@@ -116,8 +116,9 @@ class KeyframeStore {
 
   /// @brief Keyframe @p id; throws StoreError when absent or when its checksum does not match.
   Keyframe get(uint64_t id) const;
-  /// @brief Calls @p visit for every keyframe with id >= @p first, in id order.
-  void forEach(uint64_t first, const std::function<void(const Keyframe&)>& visit) const;
+  /// @brief Calls @p visit for every keyframe with id >= @p first, in id order. The keyframe is
+  /// the visitor's to move from.
+  void forEach(uint64_t first, const std::function<void(Keyframe&)>& visit) const;
   /// @brief SQLite's integrity check, the checksum of every keyframe, and id continuity.
   StoreReport verify() const;
 
@@ -142,5 +143,7 @@ class KeyframeStore {
 /// @brief Serialisation of a keyframe's features (used by the store; exposed for tests).
 std::vector<uint8_t> encodeFeatures(const Features& features);
 Features decodeFeatures(const std::vector<uint8_t>& bytes, const std::string& what);
+/// @brief The same from @p size bytes at @p data (e.g. SQLite's buffer of a row).
+Features decodeFeatures(const uint8_t* data, std::size_t size, const std::string& what);
 
 }  // namespace ilc
