@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <unordered_set>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -97,6 +98,18 @@ Eigen::Isometry3d kittiSweepStartPose(std::size_t k) {
   return p;
 }
 
+/// KITTI 00's velocity over frame @p frame's sweep by the ground truth (its pose and the
+/// next), as `ilc match --velocity-a/-b` takes it: "vx,vy,wz".
+std::string kittiVelocity(const std::string& data, std::size_t frame) {
+  const std::vector<double> times = ilc::readKittiTimes(data + "/kitti00/sequences/00/times.txt");
+  const ilc::SweepMotion m =
+      ilc::SweepMotion::between(ilc::test::kittiLidarPose(frame), times.at(frame),
+                                ilc::test::kittiLidarPose(frame + 1), times.at(frame + 1));
+  char text[96];
+  std::snprintf(text, sizeof(text), "%.5f,%.5f,%.6f", m.linear.x(), m.linear.y(), m.angular.z());
+  return text;
+}
+
 /// `ilc match --velocity-a/-b` on the same revisit: each KITTI scan deskewed to the start of its
 /// sweep with its velocity from the ground truth (times from the azimuth). The pose between the
 /// two sweep starts is printed against the ground truth there, not bounded: this pair's
@@ -106,15 +119,7 @@ Eigen::Isometry3d kittiSweepStartPose(std::size_t k) {
 TEST(IlcCoreCli, MatchDeskewsEachScanWithItsVelocity) {
   ILC_SHARED_DATA_OR_SKIP(data);
   const std::string dir = data + "/kitti00_revisit/";
-  const std::vector<double> times = ilc::readKittiTimes(data + "/kitti00/sequences/00/times.txt");
-  const auto velocity = [&](std::size_t frame) {
-    const ilc::SweepMotion m =
-        ilc::SweepMotion::between(ilc::test::kittiLidarPose(frame), times.at(frame),
-                                  ilc::test::kittiLidarPose(frame + 1), times.at(frame + 1));
-    char text[96];
-    std::snprintf(text, sizeof(text), "%.5f,%.5f,%.6f", m.linear.x(), m.linear.y(), m.angular.z());
-    return std::string(text);
-  };
+  const auto velocity = [&](std::size_t frame) { return kittiVelocity(data, frame); };
   Result run = ilc("match " + dir + "000052.bin " + dir + "004501.bin --velocity-a " +
                    velocity(52) + " --velocity-b " + velocity(4501) + " --json");
   ASSERT_EQ(run.status, 0) << run.out;
@@ -132,6 +137,71 @@ TEST(IlcCoreCli, MatchDeskewsEachScanWithItsVelocity) {
   EXPECT_EQ(run.status, 1);
   EXPECT_NE(run.out.find("--velocity-a takes vx,vy,wz or vx,vy,vz,wx,wy,wz"), std::string::npos)
       << run.out;
+}
+
+/// The 0.2 m voxel of a point.
+int64_t voxelKey(double x, double y, double z) {
+  const auto cell = [](double v) { return static_cast<int64_t>(std::floor(v / 0.2)) + (1 << 20); };
+  return (cell(x) << 42) | (cell(y) << 21) | cell(z);
+}
+
+/// Visits the points of @p scan away from the ground: z above -1.2 m, 3 to 40 m from the sensor.
+template <typename Visit>
+void forStructure(const ilc::PointBuffer& scan, Visit visit) {
+  for (std::size_t i = 0; i < scan.size(); ++i) {
+    const double r = std::hypot(scan.x[i], scan.y[i]);
+    if (scan.z[i] > -1.2 && r > 3.0 && r < 40.0) visit(scan.x[i], scan.y[i], scan.z[i]);
+  }
+}
+
+/// `ilc match` of KITTI 00 frames 0 and 5, each deskewed with its velocity from the ground
+/// truth, against a reference that does not use the package's pipeline: the shift along x (the
+/// car drives straight ahead, yaw below 0.1 degree) at which frame 5's points fall into most of
+/// frame 0's voxels, searched exhaustively from 2.5 to 5.5 m every 0.05 m. The deskewing issue's
+/// bound, 0.3 m along the track, holds against it. The ground truth says 4.29 m, where the
+/// points overlap far less: `../shared/data/README.md` finds the same; both scans drive the
+/// same way at the same speed, so no motion within the sweep explains it.
+TEST(IlcCoreCli, MatchOfKittiFrames0And5AgreesWithTheirPointsBestOverlap) {
+  ILC_SHARED_DATA_OR_SKIP(data);
+  const ilc::PointBuffer a = ilc::test::loadKittiScan(0), b = ilc::test::loadKittiScan(5);
+  std::unordered_set<int64_t> occupied;
+  forStructure(a, [&](double x, double y, double z) { occupied.insert(voxelKey(x, y, z)); });
+  double best = 0.0, best_overlap = 0.0, truth_overlap = 0.0;
+  const double truth =
+      (ilc::test::kittiLidarPose(0).inverse() * ilc::test::kittiLidarPose(5)).translation().x();
+  const auto overlap = [&](double shift) {
+    std::size_t in = 0, all = 0;
+    forStructure(b, [&](double x, double y, double z) {
+      ++all;
+      in += occupied.count(voxelKey(x + shift, y, z));
+    });
+    return static_cast<double>(in) / static_cast<double>(all);
+  };
+  for (int k = 0; k <= 60; ++k) {
+    const double shift = 2.5 + 0.05 * k;
+    const double o = overlap(shift);
+    if (o > best_overlap) {
+      best_overlap = o;
+      best = shift;
+    }
+  }
+  truth_overlap = overlap(truth);
+
+  const std::string dir = data + "/kitti00/sequences/00/velodyne/";
+  const Result run =
+      ilc("match " + dir + "000000.bin " + dir + "000005.bin --velocity-a " +
+          kittiVelocity(data, 0) + " --velocity-b " + kittiVelocity(data, 5) + " --json");
+  ASSERT_EQ(run.status, 0) << run.out;
+  const nlohmann::json j = lastJson(run);
+  ASSERT_TRUE(j["accepted"].get<bool>()) << j.dump();
+  EXPECT_EQ(j["deskew_a"], "applied");
+  EXPECT_EQ(j["deskew_b"], "applied");
+  const double along = transformOf(j).translation().x();
+  std::printf(
+      "[ measured ] KITTI 0 -> 5 along the track: ilc match %.3f m (%d inliers), the points' "
+      "best overlap %.2f m (%.3f of them), the ground truth %.3f m (%.3f)\n",
+      along, j["inliers"].get<int>(), best, best_overlap, truth, truth_overlap);
+  EXPECT_NEAR(along, best, 0.3);
 }
 
 TEST(IlcCoreCli, BagsAreAClearErrorWithoutRos) {
