@@ -67,6 +67,11 @@ place:                    # closures to one place: match keyframes of one sessio
   keyframes: 0            # ...or at most N keyframe ids apart, for keyframes without poses
   min_interval: 0.0       # seconds between two closures to one place (0 = off; seed 1 with 2 s:
                           # 46 closures, trajectory error 0.192 m)
+retarget_radius: 10.0     # metres: a closure goes to the keyframe nearest the scan among its
+                          # match's neighbours (same session, poses this close to the match's), by
+                          # the motion between their poses (0 = off). Seed 1, 3 m keyframes: max F1
+                          # 0.963 (off: 0.919), trajectory error 0.150 m (0.147); seed 3: 0.969
+                          # (0.862), 0.146 m (0.151)
 min_score: 0.0            # retrieval score a candidate needs, 0..1
 verification: true        # false: the paper's pure retrieval (best candidate, unverified)
 

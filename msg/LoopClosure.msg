@@ -18,6 +18,11 @@ std_msgs/Header header
 # motion between the two poses.
 uint64 query_id
 uint64 match_id
+# The keyframe verification paired the scan with. When `retargeted`, match_id is a neighbour of
+# it in the same session nearer the scan (the retarget_radius parameter), and transform and
+# covariance are to match_id, by the motion between the two keyframes' poses.
+uint64 verified_match_id
+bool retargeted
 # Ids of the sessions (runs of the detector on the same database, 1-based) the two keyframes
 # were recorded in; they differ for a loop against a previous run.
 uint32 query_session

@@ -120,6 +120,10 @@ std::vector<std::string> LoopDetectorConfig::validate() const {
                         "0 (all) or more"));
   }
   for (const std::string& p : place.validate()) add(p);
+  if (!(retarget_radius >= 0.0) || !std::isfinite(retarget_radius)) {
+    add(describeProblem("retarget_radius", formatDouble(retarget_radius),
+                        "metres, 0 (off) or more"));
+  }
   if (!(nearest_min_inlier_ratio >= 0.0 && nearest_min_inlier_ratio <= 1.0)) {
     add(describeProblem("nearest_min_inlier_ratio", formatDouble(nearest_min_inlier_ratio),
                         "0..1"));

@@ -31,6 +31,7 @@ void identify(LoopClosure& lc, const DetectionResult& result, const LoopCandidat
               const StoredKeyframe& match) {
   lc.query_id = result.keyframe_id;
   lc.match_id = c.match_id;
+  lc.verified_match_id = c.match_id;
   lc.query_session = result.session;
   lc.match_session = match.session;
   lc.match_stamp = match.stamp;
@@ -674,6 +675,7 @@ DetectorStatus LoopDetector::status() const {
   s.non_keyframes = non_keyframes_;
   s.keyframes_promoted = promoted_;
   s.closures_handed_on = handed_on_;
+  s.closures_retargeted = retargeted_;
   s.closures_suppressed = suppressed_;
   return s;
 }
@@ -774,6 +776,52 @@ bool LoopDetector::handOn(std::vector<LoopClosure>& closures,
     c.covariance = j * c.covariance * j.transpose();
     c.transform = c.transform * query_T_anchor;
   }
+  return true;
+}
+
+bool LoopDetector::retarget(LoopClosure& c, uint64_t end) const {
+  const double radius = config_.retarget_radius;
+  if (radius <= 0.0 || !c.verified) return false;
+  const StoredKeyframe& match = keyframes_.at(c.match_id);
+  if (!match.pose) return false;
+  // The scan's distance to neighbour n is |T_nm T_mq|'s translation, T_nm by the poses. The
+  // neighbours are the contiguous run of the match's session around it within the radius (a
+  // later pass of the same street is another place) and below the exclusion window.
+  double nearest = c.transform.translation().norm();
+  const StoredKeyframe* best = nullptr;
+  Eigen::Isometry3d best_T_match = Eigen::Isometry3d::Identity();
+  const auto consider = [&](uint64_t id) {
+    const StoredKeyframe& n = keyframes_[id];
+    if (n.session != match.session || !n.pose ||
+        (n.pose->translation() - match.pose->translation()).norm() > radius) {
+      return false;
+    }
+    const Eigen::Isometry3d n_T_match = n.pose->inverse() * *match.pose;
+    const double d = (n_T_match * c.transform).translation().norm();
+    if (d < nearest) {
+      nearest = d;
+      best = &n;
+      best_T_match = n_T_match;
+    }
+    return true;
+  };
+  for (uint64_t id = match.id; id > 0 && consider(id - 1); --id) {
+  }
+  for (uint64_t id = match.id + 1; id < end && consider(id); ++id) {
+  }
+  if (best == nullptr) return false;
+  // p_n = T_nm p_m, so T_nq = T_nm T_mq. A perturbation on the left of T_mq, (Exp(dθ) R,
+  // t + dt), becomes (Exp(R_nm dθ) R_nq, t_nq + R_nm dt): J = diag(R_nm, R_nm).
+  Eigen::Matrix<double, 6, 6> j = Eigen::Matrix<double, 6, 6>::Zero();
+  j.block<3, 3>(0, 0) = best_T_match.linear();
+  j.block<3, 3>(3, 3) = best_T_match.linear();
+  c.covariance = j * c.covariance * j.transpose();
+  c.transform = best_T_match * c.transform;
+  c.match_id = best->id;
+  c.match_stamp = best->stamp;
+  c.match_frame_id = best->frame_id;
+  c.match_pose = best->pose;
+  c.retargeted = true;
   return true;
 }
 
@@ -1036,8 +1084,9 @@ bool LoopDetector::verifyCandidate(const Features& features, const std::vector<c
 }
 
 void LoopDetector::verifyCandidates(const Features& features, const std::vector<cv::Point3f>& cloud,
-                                    DetectionResult& result) {
+                                    DetectionResult& result, uint64_t end) {
   for (LoopCandidate& c : result.candidates) {
+    c.closure_match_id = c.match_id;
     LoopClosure lc;
     if (!config_.verification) {
       c.accepted = result.loop_closures.empty();  // the best candidate only
@@ -1051,7 +1100,9 @@ void LoopDetector::verifyCandidates(const Features& features, const std::vector<
       continue;
     }
     if (verifyCandidate(features, cloud, result, c, lc)) {
+      retarget(lc, end);
       c.transform = lc.transform;
+      c.closure_match_id = lc.match_id;
       result.loop_closures.push_back(std::move(lc));
     }
   }
@@ -1252,13 +1303,12 @@ DetectionResult LoopDetector::processWithCloud(Features features, BevFeatures be
   result.queried = result.keyframe || config_.keyframe.query_all;
 
   auto t = Clock::now();
-  if (result.queried) {
-    result.candidates = retrieve(result.features, result.bev, candidateEnd(stamp));
-  }
+  const uint64_t end = candidateEnd(stamp);
+  if (result.queried) result.candidates = retrieve(result.features, result.bev, end);
   result.timings.query_ms = msSince(t);
 
   t = Clock::now();
-  verifyCandidates(result.features, cloud, result);
+  verifyCandidates(result.features, cloud, result, end);
   suppressTooSoon(result.loop_closures, stamp, result.closures_suppressed);
   for (LoopClosure& lc : result.loop_closures) {
     lc.query_stamp = stamp;
@@ -1288,6 +1338,7 @@ DetectionResult LoopDetector::processWithCloud(Features features, BevFeatures be
     }
   }
   rememberPlaces(result.loop_closures, stamp);
+  for (const LoopClosure& lc : result.loop_closures) retargeted_ += lc.retargeted ? 1 : 0;
   result.timings.verification_ms = msSince(t);
 
   t = Clock::now();

@@ -296,7 +296,7 @@ void DetectorEvaluation::processPanorama(const Panorama& panorama, double stamp,
     }
     if (best != nullptr) {
       o.accepted = true;
-      o.accepted_match = scanOf(best->match_id);
+      o.accepted_match = scanOf(best->closure_match_id);
       o.accepted_score = best->score;
       o.inliers = best->inliers;
       o.accepted_transform = best->transform;

@@ -436,6 +436,7 @@ DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::str
         n.read("keyframes", d.place.keyframes);
         n.read("min_interval", d.place.min_interval);
       });
+      in.read("retarget_radius", d.retarget_radius);
       in.read("min_score", d.min_score);
       in.read("verification", d.verification);
       in.section("matcher", [&](Section& n) {

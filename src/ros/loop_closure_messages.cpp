@@ -50,6 +50,8 @@ intensity_loop_closure::LoopClosure toLoopClosureMsg(const LoopClosure& c,
   if (c.query_stamp > 0.0) m.header.stamp = ros::Time(c.query_stamp);
   m.query_id = c.query_id;
   m.match_id = c.match_id;
+  m.verified_match_id = c.verified_match_id;
+  m.retargeted = c.retargeted;
   m.query_session = c.query_session;
   m.match_session = c.match_session;
   m.match_stamp = ros::Time(std::max(0.0, c.match_stamp));

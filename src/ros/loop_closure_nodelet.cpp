@@ -511,7 +511,7 @@ void LoopClosureNodelet::Impl::processScan(const QueuedScan& scan) {
       return;
     }
     if (!result.loop_closures.empty() && publish_matches_) {
-      match_pixels = detector_->keyframe(result.loop_closures.front().match_id).pixels;
+      match_pixels = detector_->keyframe(result.loop_closures.front().verified_match_id).pixels;
     }
     status = detector_->status();
   }
@@ -585,15 +585,16 @@ void LoopClosureNodelet::Impl::publishMatches(const DetectionResult& result,
   in.query = result.panorama.intensity;
   in.query_pixels.reserve(result.features.keypoints.size());
   for (const Keypoint& k : result.features.keypoints) in.query_pixels.push_back(k.pixel);
-  in.match = panorama_cache_.get(best.match_id);
+  in.match = panorama_cache_.get(best.verified_match_id);
   if (!in.match.empty() && in.match.cols != in.query.cols) in.match = cv::Mat();
   in.match_pixels = match_pixels;
   in.pairs = best.inlier_pairs;
   std::ostringstream caption;
   caption.precision(3);
   caption << "query " << best.query_id << " (session " << best.query_session << ")  <->  match "
-          << best.match_id << " (session " << best.match_session << ")   score " << best.score
-          << "   inliers " << best.inliers << "/" << best.matches;
+          << best.verified_match_id << " (session " << best.match_session << ")   score "
+          << best.score << "   inliers " << best.inliers << "/" << best.matches;
+  if (best.retargeted) caption << "   closure to " << best.match_id;
   in.caption = caption.str();
   matches_pub_.publish(cv_bridge::CvImage(header, "bgr8", drawLoopMatches(in)).toImageMsg());
 }
@@ -700,6 +701,7 @@ bool LoopClosureNodelet::Impl::onStatus(intensity_loop_closure::GetStatus::Reque
   res.non_keyframes = detector_status_.non_keyframes;
   res.keyframes_promoted = detector_status_.keyframes_promoted;
   res.closures_handed_on = detector_status_.closures_handed_on;
+  res.closures_retargeted = detector_status_.closures_retargeted;
   res.closures_suppressed = detector_status_.closures_suppressed;
   res.persist_failures = detector_status_.persist_failures;
   res.last_persist_error = detector_status_.last_persist_error;

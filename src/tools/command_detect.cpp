@@ -263,9 +263,11 @@ void runDetect(DetectOptions o) {
                            {{"radius_m", config.place.radius},
                             {"keyframes", config.place.keyframes},
                             {"min_interval_s", config.place.min_interval}}},
+                          {"retarget_radius_m", config.retarget_radius},
                           {"non_keyframes", status.non_keyframes},
                           {"promoted", status.keyframes_promoted},
                           {"closures_handed_on", status.closures_handed_on},
+                          {"closures_retargeted", status.closures_retargeted},
                           {"closures_suppressed", status.closures_suppressed}};
   j["scans_with_closure"] = with_closure;
   j["closures"] = closures.size();

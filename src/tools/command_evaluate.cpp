@@ -699,6 +699,7 @@ void runEvaluate(const EvaluateOptions& o) {
            {{"radius_m", e.detector.place.radius},
             {"keyframes", e.detector.place.keyframes},
             {"min_interval_s", e.detector.place.min_interval}}},
+          {"retarget_radius_m", e.detector.retarget_radius},
           {"exclusion_seconds", e.detector.exclusion_seconds},
           {"exclusion_distance_m", e.detector.exclusion_distance},
           {"pose_source", o.odometry.empty() ? "none" : "odometry"},
@@ -709,6 +710,7 @@ void runEvaluate(const EvaluateOptions& o) {
           {"non_keyframes", st.non_keyframes},
           {"promoted", st.keyframes_promoted},
           {"closures_handed_on", st.closures_handed_on},
+          {"closures_retargeted", st.closures_retargeted},
           {"closures_suppressed", st.closures_suppressed},
           {"index_entries", st.index_entries},
           {"feature_bytes", bytes}};

@@ -51,6 +51,11 @@ void addKeyframeOptions(CLI::App* command, KeyframeOptions& options) {
                    "Seconds between two closures to one place (0 = off; default: "
                    "place.min_interval)")
       ->check(CLI::NonNegativeNumber);
+  command
+      ->add_option("--retarget-radius", options.retarget_radius,
+                   "Metres: a closure goes to the keyframe nearest the scan among its match's "
+                   "neighbours this close to it (0 = off; default: retarget_radius)")
+      ->check(CLI::NonNegativeNumber);
 }
 
 void applyKeyframeOptions(const KeyframeOptions& options, LoopDetectorConfig& config) {
@@ -65,6 +70,7 @@ void applyKeyframeOptions(const KeyframeOptions& options, LoopDetectorConfig& co
   if (options.closure_order) config.closure_order = parseClosureOrder(*options.closure_order);
   if (options.place_radius) config.place.radius = *options.place_radius;
   if (options.place_interval) config.place.min_interval = *options.place_interval;
+  if (options.retarget_radius) config.retarget_radius = *options.retarget_radius;
 }
 
 }  // namespace tools

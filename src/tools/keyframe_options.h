@@ -26,11 +26,12 @@ struct KeyframeOptions {
   std::optional<std::string> closure_order;
   std::optional<double> place_radius;
   std::optional<double> place_interval;
+  std::optional<double> retarget_radius;
 };
 
 /// @brief Adds --keyframe-distance, --keyframe-rotation, --keyframe-interval, --every-scan,
 /// --closures-per-keyframe, --exclusion-seconds, --exclusion-distance, --closure-order,
-/// --place-radius and --place-interval.
+/// --place-radius, --place-interval and --retarget-radius.
 void addKeyframeOptions(CLI::App* command, KeyframeOptions& options);
 
 /// @brief @p config with the options applied (--every-scan turns every criterion off).

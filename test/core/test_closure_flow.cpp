@@ -2,11 +2,13 @@
 /// nearest match keyframe or the most inliers first), non-maximum suppression over neighbouring
 /// keyframes of one place (place.radius by poses, place.keyframes by ids without them), and the
 /// minimum time between two closures to one place (place.min_interval), each counted in
-/// closures_suppressed. Real KITTI scans (../shared/data).
+/// closures_suppressed; closures retargeted to the match's neighbour nearest the scan
+/// (retarget_radius). Real KITTI scans (../shared/data).
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <vector>
 
 #include "command.h"
@@ -28,6 +30,7 @@ LoopDetectorConfig kittiConfig() {
   c.exclusion_window = 1;
   c.max_closures_per_scan = 0;  // every accepted closure, unless a test says otherwise
   c.place.radius = 0.0;
+  c.retarget_radius = 0.0;  // to the keyframe verification matched
   return c;
 }
 
@@ -223,6 +226,120 @@ TEST_F(ClosureFlowTest, TheEvaluationScoresAQueryByTheClosureTheDetectorReturns)
                 c.closure.transform.translation().norm());
     }
   }
+}
+
+/// Keyframe 0: the place seen from its origin; keyframes 1-3: unrelated scans that the poses put
+/// at (0.8, 0), (1.6, 0) turned by 90 degrees, and (2.2, 0.4). A revisit from (2, 0.3) turned by
+/// 10 degrees verifies against keyframe 0 only, 2 m away; its nearest neighbours by the poses
+/// are keyframes 3 (0.22 m), 2 (0.5 m) and 1 (1.24 m).
+class RetargetTest : public ClosureFlowTest {
+ protected:
+  static Eigen::Isometry3d keyframePose(int i) {
+    const Eigen::Isometry3d poses[] = {poseXYYaw(0, 0, 0), poseXYYaw(0.8, 0, 0),
+                                       poseXYYaw(1.6, 0, 90), poseXYYaw(2.2, 0.4, 0)};
+    return poses[i];
+  }
+  static Eigen::Isometry3d queryPose() { return poseXYYaw(2.0, 0.3, 10.0); }
+
+  static LoopDetectorConfig config(double radius, int exclusion_window) {
+    LoopDetectorConfig c = kittiConfig();
+    c.retarget_radius = radius;
+    c.exclusion_window = exclusion_window;
+    return c;
+  }
+
+  /// The revisit's closures through a detector with @p config.
+  DetectionResult run(const LoopDetectorConfig& config) const {
+    LoopDetector detector(config);
+    detector.process(seenFrom(place_, keyframePose(0)).view(), 0.0, keyframePose(0));
+    for (int i = 1; i < 4; ++i) {
+      detector.process(others_[static_cast<std::size_t>(i % 2)].view(), 0.1 * i, keyframePose(i));
+    }
+    DetectionResult r = detector.process(seenFrom(place_, queryPose()).view(), 1.0, queryPose());
+    retargeted_ = detector.status().closures_retargeted;
+    return r;
+  }
+
+  static std::string reasons(const DetectionResult& r) {
+    std::string text;
+    for (const LoopCandidate& c : r.candidates) {
+      text +=
+          std::to_string(c.match_id) + " (" + std::to_string(c.inliers) + "): " + c.reason + "; ";
+    }
+    return text;
+  }
+
+  mutable uint64_t retargeted_ = 0;
+};
+
+TEST_F(RetargetTest, AClosureGoesToTheMatchsNeighbourNearestTheScan) {
+  const DetectionResult off = run(config(0.0, 0));
+  // The case: keyframe 0 alone verifies, from 2 m.
+  ASSERT_EQ(off.loop_closures.size(), 1U) << "accepted " << accepted(off) << ": " << reasons(off);
+  const LoopClosure& verified = off.loop_closures[0];
+  ASSERT_EQ(verified.match_id, 0U);
+  EXPECT_FALSE(verified.retargeted);
+  EXPECT_EQ(verified.verified_match_id, 0U);
+  EXPECT_EQ(retargeted_, 0U);
+
+  const DetectionResult on = run(config(10.0, 0));
+  ASSERT_EQ(on.loop_closures.size(), 1U);
+  const LoopClosure& c = on.loop_closures[0];
+  EXPECT_TRUE(c.retargeted);
+  EXPECT_EQ(c.verified_match_id, 0U);
+  EXPECT_EQ(c.match_id, 3U);
+  EXPECT_EQ(retargeted_, 1U);
+  ASSERT_TRUE(c.match_pose.has_value());
+  EXPECT_TRUE(c.match_pose->isApprox(keyframePose(3)));
+  EXPECT_DOUBLE_EQ(c.match_stamp, 0.3);
+  EXPECT_EQ(c.inliers, verified.inliers);  // the same fit, another keyframe's frame
+  EXPECT_EQ(c.inlier_pairs, verified.inlier_pairs);
+  // The pose against the truth (the poses of the scan and of keyframe 3): the bound of the
+  // viewpoint tests, 0.3 m and 2 degrees.
+  const Eigen::Isometry3d truth = keyframePose(3).inverse() * queryPose();
+  const Eigen::Isometry3d error = truth.inverse() * c.transform;
+  const double angle = Eigen::AngleAxisd(error.linear()).angle() * 180.0 / M_PI;
+  std::printf("[ measured ] retargeted 0 -> 3: %.3f m from the scan, error %.3f m, %.2f deg\n",
+              c.transform.translation().norm(), error.translation().norm(), angle);
+  EXPECT_LT(error.translation().norm(), 0.3);
+  EXPECT_LT(angle, 2.0);
+  // Its covariance: the verified one with both blocks rotated into keyframe 3's frame.
+  const Eigen::Matrix3d r = (keyframePose(3).inverse() * keyframePose(0)).linear();
+  Eigen::Matrix<double, 6, 6> j = Eigen::Matrix<double, 6, 6>::Zero();
+  j.block<3, 3>(0, 0) = r;
+  j.block<3, 3>(3, 3) = r;
+  EXPECT_TRUE(c.covariance.isApprox(j * verified.covariance * j.transpose(), 1e-9));
+  // The evaluation scores the closure's keyframe and transform.
+  for (const LoopCandidate& candidate : on.candidates) {
+    if (!candidate.accepted) continue;
+    EXPECT_EQ(candidate.match_id, 0U);
+    EXPECT_EQ(candidate.closure_match_id, 3U);
+    EXPECT_TRUE(candidate.transform.isApprox(c.transform));
+  }
+}
+
+TEST_F(RetargetTest, OnlyNeighboursWithinTheRadiusAndBeforeTheExclusionWindow) {
+  // Keyframe 3 is the scan before the revisit: an exclusion window of one scan leaves it out,
+  // and keyframe 2 is the nearest then; with it turned by 90 degrees, its frame is not the
+  // match's either.
+  const DetectionResult window = run(config(10.0, 1));
+  ASSERT_EQ(window.loop_closures.size(), 1U);
+  EXPECT_EQ(window.loop_closures[0].match_id, 2U);
+  EXPECT_EQ(window.loop_closures[0].verified_match_id, 0U);
+  const Eigen::Isometry3d truth = keyframePose(2).inverse() * queryPose();
+  EXPECT_LT((truth.inverse() * window.loop_closures[0].transform).translation().norm(), 0.3);
+  // A radius of 1.2 m: keyframe 2 (1.6 m from the match) ends the run of neighbours.
+  const DetectionResult near = run(config(1.2, 0));
+  ASSERT_EQ(near.loop_closures.size(), 1U);
+  EXPECT_EQ(near.loop_closures[0].match_id, 1U);
+  // 0.5 m: no neighbour, the closure stays.
+  const DetectionResult none = run(config(0.5, 0));
+  ASSERT_EQ(none.loop_closures.size(), 1U);
+  EXPECT_EQ(none.loop_closures[0].match_id, 0U);
+  EXPECT_FALSE(none.loop_closures[0].retargeted);
+  LoopDetectorConfig bad = config(-1.0, 0);
+  ASSERT_EQ(bad.validate().size(), 1U);
+  EXPECT_NE(bad.validate()[0].find("retarget_radius"), std::string::npos);
 }
 
 TEST_F(ClosureFlowTest, OneClosurePerPlaceByPosesOrByIds) {

@@ -178,6 +178,12 @@ struct LoopDetectorConfig {
   }
   /// Closures to neighbouring keyframes of one place.
   PlaceConfig place;
+  /// Metres (0: off): an accepted closure is re-expressed to the keyframe nearest the scan
+  /// among the match keyframe's neighbours of its session whose poses are at most this far from
+  /// the match's (by the verified transform and the motion between the poses). Keyframes are
+  /// seen from a few metres to tens of metres away; a pose graph takes a closure between the
+  /// nodes nearest each other best, and the evaluation counts a closure true within 5 m.
+  double retarget_radius = 10.0;
   /// Candidates need at least this retrieval score (HBST: fraction of query descriptors matched,
   /// BoW: L1 score, both 0..1).
   double min_score = 0.0;

@@ -65,12 +65,24 @@ struct LoopCandidate {
   Eigen::Isometry3d transform = Eigen::Isometry3d::Identity();
   /// Retrieved by the bird's-eye index only (it follows the panorama's candidates).
   bool from_bev = false;
+  /// The keyframe the accepted closure is expressed to, and of which `transform` is the pose:
+  /// match_id, or the neighbour of it nearest the scan (LoopDetectorConfig::retarget_radius).
+  uint64_t closure_match_id = 0;
 };
 
 /// @brief An accepted loop closure, ready for a pose-graph backend.
 struct LoopClosure {
   uint64_t query_id = 0;  ///< keyframe id of the query scan (its would-be id in read-only mode)
+  /// The keyframe the closure is to: the one verification matched (verified_match_id), or, when
+  /// retargeted, its neighbour nearest the scan.
   uint64_t match_id = 0;
+  /// The keyframe whose keypoints verification paired with the scan's (inlier_pairs' second
+  /// indices are its keypoints).
+  uint64_t verified_match_id = 0;
+  /// Re-expressed from verified_match_id to match_id, a neighbour of it in the same session
+  /// nearer the scan, by the motion between their poses (LoopDetectorConfig::retarget_radius):
+  /// the covariance is rotated into the new keyframe's frame (the odometry's own is not added).
+  bool retargeted = false;
   uint32_t query_session = 0;
   uint32_t match_session = 0;
   double query_stamp = 0.0;  ///< seconds
@@ -179,6 +191,9 @@ struct DetectorStatus {
   uint64_t keyframes_promoted = 0;
   /// Closures of non-keyframe scans handed on to the last keyframe (count, since start).
   uint64_t closures_handed_on = 0;
+  /// Returned closures re-expressed to a neighbour of their match nearer the scan
+  /// (LoopClosure::retargeted; count, since start).
+  uint64_t closures_retargeted = 0;
   /// Accepted closures left out (DetectionResult::closures_suppressed; count, since start).
   uint64_t closures_suppressed = 0;
 };
@@ -345,6 +360,10 @@ class LoopDetector {
   /// the scan or the keyframe has no pose.
   bool handOn(std::vector<LoopClosure>& closures, const std::optional<Eigen::Isometry3d>& pose,
               std::size_t& suppressed) const;
+  /// Re-expresses a verified closure to the keyframe nearest the scan among its match's
+  /// neighbours (same session, poses within retarget_radius of the match's, ids below @p end);
+  /// false (and nothing changed) when none is nearer or retargeting is off.
+  bool retarget(LoopClosure& closure, uint64_t end) const;
   /// Appends a kept keyframe (and what the exclusion window needs of it).
   void keep(StoredKeyframe stored, double stamp);
   /// @brief Whether match keyframes @p a and @p b are one place (config_.place).
@@ -354,8 +373,9 @@ class LoopDetector {
   void suppressTooSoon(std::vector<LoopClosure>& closures, double stamp, std::size_t& suppressed);
   /// @brief Remembers the returned closures of the scan at @p stamp for place.min_interval.
   void rememberPlaces(const std::vector<LoopClosure>& closures, double stamp);
+  /// Verifies the candidates; accepted closures may be retargeted to keyframes below @p end.
   void verifyCandidates(const Features& features, const std::vector<cv::Point3f>& cloud,
-                        DetectionResult& result);
+                        DetectionResult& result, uint64_t end);
   bool verifyCandidate(const Features& features, const std::vector<cv::Point3f>& cloud,
                        const DetectionResult& result, LoopCandidate& c, LoopClosure& closure) const;
   struct PairFit;
@@ -412,6 +432,7 @@ class LoopDetector {
   uint64_t non_keyframes_ = 0;
   uint64_t promoted_ = 0;
   uint64_t handed_on_ = 0;
+  uint64_t retargeted_ = 0;
   uint64_t suppressed_ = 0;
   uint32_t session_ = 1;
   std::string frame_id_;                 ///< setFrameId()
