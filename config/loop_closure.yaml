@@ -72,6 +72,10 @@ retarget_radius: 10.0     # metres: a closure goes to the keyframe nearest the s
                           # the motion between their poses (0 = off). Seed 1, 3 m keyframes: max F1
                           # 0.963 (off: 0.919), trajectory error 0.150 m (0.147); seed 3: 0.969
                           # (0.862), 0.146 m (0.151)
+max_closure_distance: 6.0 # metres: closures longer than this (after retargeting) are not returned
+                          # (0 = off). Chosen on seed 1 by the trajectory error (off, 10, 8, 7, 6,
+                          # 5 m: 0.150, 0.155, 0.132, 0.130, 0.128, 0.145 m); seeds 3 and 5 at 6 m:
+                          # 0.138 (off: 0.146) and 0.167 m (0.169)
 min_score: 0.0            # retrieval score a candidate needs, 0..1
 verification: true        # false: the paper's pure retrieval (best candidate, unverified)
 

@@ -124,6 +124,10 @@ std::vector<std::string> LoopDetectorConfig::validate() const {
     add(describeProblem("retarget_radius", formatDouble(retarget_radius),
                         "metres, 0 (off) or more"));
   }
+  if (!(max_closure_distance >= 0.0) || !std::isfinite(max_closure_distance)) {
+    add(describeProblem("max_closure_distance", formatDouble(max_closure_distance),
+                        "metres, 0 (off) or more"));
+  }
   if (!(nearest_min_inlier_ratio >= 0.0 && nearest_min_inlier_ratio <= 1.0)) {
     add(describeProblem("nearest_min_inlier_ratio", formatDouble(nearest_min_inlier_ratio),
                         "0..1"));

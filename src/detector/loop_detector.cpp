@@ -786,7 +786,9 @@ bool LoopDetector::retarget(LoopClosure& c, uint64_t end) const {
   if (!match.pose) return false;
   // The scan's distance to neighbour n is |T_nm T_mq|'s translation, T_nm by the poses. The
   // neighbours are the contiguous run of the match's session around it within the radius (a
-  // later pass of the same street is another place) and below the exclusion window.
+  // later pass of the same street is another place) and below the exclusion window, at most
+  // kMaxRetargetSteps each way (a robot that stood still keeps every keyframe in the radius).
+  constexpr uint64_t kMaxRetargetSteps = 1000;
   double nearest = c.transform.translation().norm();
   const StoredKeyframe* best = nullptr;
   Eigen::Isometry3d best_T_match = Eigen::Isometry3d::Identity();
@@ -805,9 +807,11 @@ bool LoopDetector::retarget(LoopClosure& c, uint64_t end) const {
     }
     return true;
   };
-  for (uint64_t id = match.id; id > 0 && consider(id - 1); --id) {
+  for (uint64_t id = match.id; id > 0 && match.id - id < kMaxRetargetSteps && consider(id - 1);
+       --id) {
   }
-  for (uint64_t id = match.id + 1; id < end && consider(id); ++id) {
+  for (uint64_t id = match.id + 1; id < end && id - match.id <= kMaxRetargetSteps && consider(id);
+       ++id) {
   }
   if (best == nullptr) return false;
   // p_n = T_nm p_m, so T_nq = T_nm T_mq. A perturbation on the left of T_mq, (Exp(dθ) R,
@@ -1103,6 +1107,18 @@ void LoopDetector::verifyCandidates(const Features& features, const std::vector<
       retarget(lc, end);
       c.transform = lc.transform;
       c.closure_match_id = lc.match_id;
+      const double apart = lc.transform.translation().norm();
+      if (config_.max_closure_distance > 0.0 && apart > config_.max_closure_distance) {
+        // Verified, but a backend's map is better without closures this long on the simulated
+        // drives (doc/configuration.md#retargeting).
+        std::ostringstream why;
+        why.precision(3);
+        why << "closure " << apart << " m from its keyframe > max_closure_distance "
+            << config_.max_closure_distance << " m";
+        c.accepted = false;
+        c.reason = why.str();
+        continue;
+      }
       result.loop_closures.push_back(std::move(lc));
     }
   }
@@ -1197,6 +1213,7 @@ DetectionResult LoopDetector::comparePanorama(Panorama panorama, double stamp, u
   t = Clock::now();
   LoopCandidate c;
   c.match_id = match_id;
+  c.closure_match_id = match_id;  // compare() does not retarget: the caller chose the keyframe
   if (index_->hbst) {
     index_->hbst->match(result.features.descriptors, match_id + 1, index_->hbst_result);
     for (const HbstImageScore& s : index_->hbst_result.images) {

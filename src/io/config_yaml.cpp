@@ -437,6 +437,7 @@ DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::str
         n.read("min_interval", d.place.min_interval);
       });
       in.read("retarget_radius", d.retarget_radius);
+      in.read("max_closure_distance", d.max_closure_distance);
       in.read("min_score", d.min_score);
       in.read("verification", d.verification);
       in.section("matcher", [&](Section& n) {

@@ -264,6 +264,7 @@ void runDetect(DetectOptions o) {
                             {"keyframes", config.place.keyframes},
                             {"min_interval_s", config.place.min_interval}}},
                           {"retarget_radius_m", config.retarget_radius},
+                          {"max_closure_distance_m", config.max_closure_distance},
                           {"non_keyframes", status.non_keyframes},
                           {"promoted", status.keyframes_promoted},
                           {"closures_handed_on", status.closures_handed_on},

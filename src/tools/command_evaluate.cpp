@@ -700,6 +700,7 @@ void runEvaluate(const EvaluateOptions& o) {
             {"keyframes", e.detector.place.keyframes},
             {"min_interval_s", e.detector.place.min_interval}}},
           {"retarget_radius_m", e.detector.retarget_radius},
+          {"max_closure_distance_m", e.detector.max_closure_distance},
           {"exclusion_seconds", e.detector.exclusion_seconds},
           {"exclusion_distance_m", e.detector.exclusion_distance},
           {"pose_source", o.odometry.empty() ? "none" : "odometry"},

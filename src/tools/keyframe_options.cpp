@@ -56,6 +56,11 @@ void addKeyframeOptions(CLI::App* command, KeyframeOptions& options) {
                    "Metres: a closure goes to the keyframe nearest the scan among its match's "
                    "neighbours this close to it (0 = off; default: retarget_radius)")
       ->check(CLI::NonNegativeNumber);
+  command
+      ->add_option("--max-closure-distance", options.max_closure_distance,
+                   "Metres: closures longer than this (after retargeting) are not returned (0 = "
+                   "off; default: max_closure_distance)")
+      ->check(CLI::NonNegativeNumber);
 }
 
 void applyKeyframeOptions(const KeyframeOptions& options, LoopDetectorConfig& config) {
@@ -71,6 +76,7 @@ void applyKeyframeOptions(const KeyframeOptions& options, LoopDetectorConfig& co
   if (options.place_radius) config.place.radius = *options.place_radius;
   if (options.place_interval) config.place.min_interval = *options.place_interval;
   if (options.retarget_radius) config.retarget_radius = *options.retarget_radius;
+  if (options.max_closure_distance) config.max_closure_distance = *options.max_closure_distance;
 }
 
 }  // namespace tools

@@ -27,11 +27,12 @@ struct KeyframeOptions {
   std::optional<double> place_radius;
   std::optional<double> place_interval;
   std::optional<double> retarget_radius;
+  std::optional<double> max_closure_distance;
 };
 
 /// @brief Adds --keyframe-distance, --keyframe-rotation, --keyframe-interval, --every-scan,
 /// --closures-per-keyframe, --exclusion-seconds, --exclusion-distance, --closure-order,
-/// --place-radius, --place-interval and --retarget-radius.
+/// --place-radius, --place-interval, --retarget-radius and --max-closure-distance.
 void addKeyframeOptions(CLI::App* command, KeyframeOptions& options);
 
 /// @brief @p config with the options applied (--every-scan turns every criterion off).

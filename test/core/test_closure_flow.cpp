@@ -3,7 +3,8 @@
 /// keyframes of one place (place.radius by poses, place.keyframes by ids without them), and the
 /// minimum time between two closures to one place (place.min_interval), each counted in
 /// closures_suppressed; closures retargeted to the match's neighbour nearest the scan
-/// (retarget_radius). Real KITTI scans (../shared/data).
+/// (retarget_radius) and the longest closure returned (max_closure_distance). Real KITTI scans
+/// (../shared/data).
 
 #include <gtest/gtest.h>
 
@@ -340,6 +341,31 @@ TEST_F(RetargetTest, OnlyNeighboursWithinTheRadiusAndBeforeTheExclusionWindow) {
   LoopDetectorConfig bad = config(-1.0, 0);
   ASSERT_EQ(bad.validate().size(), 1U);
   EXPECT_NE(bad.validate()[0].find("retarget_radius"), std::string::npos);
+}
+
+TEST_F(RetargetTest, ClosuresLongerThanTheMaximumAreNotReturnedAfterRetargeting) {
+  LoopDetectorConfig gated = config(0.0, 0);
+  gated.max_closure_distance = 1.5;
+  const DetectionResult off = run(gated);
+  // The case: keyframe 0 verified (2 m away) and then refused.
+  const LoopCandidate* refused = nullptr;
+  for (const LoopCandidate& c : off.candidates) {
+    if (c.match_id == 0) refused = &c;
+  }
+  ASSERT_NE(refused, nullptr);
+  EXPECT_GT(refused->inliers, 0);
+  EXPECT_FALSE(refused->accepted);
+  EXPECT_NE(refused->reason.find("max_closure_distance"), std::string::npos) << refused->reason;
+  EXPECT_TRUE(off.loop_closures.empty());
+  // Retargeted to keyframe 3 (0.21 m), the same fit passes.
+  gated.retarget_radius = 10.0;
+  const DetectionResult on = run(gated);
+  ASSERT_EQ(on.loop_closures.size(), 1U);
+  EXPECT_EQ(on.loop_closures[0].match_id, 3U);
+  EXPECT_LT(on.loop_closures[0].transform.translation().norm(), 1.5);
+  gated.max_closure_distance = -1.0;
+  ASSERT_EQ(gated.validate().size(), 1U);
+  EXPECT_NE(gated.validate()[0].find("max_closure_distance"), std::string::npos);
 }
 
 TEST_F(ClosureFlowTest, OneClosurePerPlaceByPosesOrByIds) {

@@ -184,6 +184,11 @@ struct LoopDetectorConfig {
   /// seen from a few metres to tens of metres away; a pose graph takes a closure between the
   /// nodes nearest each other best, and the evaluation counts a closure true within 5 m.
   double retarget_radius = 10.0;
+  /// Metres (0: off): a verified closure whose transform (after retargeting) is longer than this
+  /// is not returned; its candidate says why. Such closures have the right pose on the simulated
+  /// drives, yet the backend's trajectory error is lower without them
+  /// (doc/configuration.md#retargeting).
+  double max_closure_distance = 6.0;
   /// Candidates need at least this retrieval score (HBST: fraction of query descriptors matched,
   /// BoW: L1 score, both 0..1).
   double min_score = 0.0;
