@@ -293,6 +293,17 @@ void LoopDetector::warn(const std::string& line) const {
   }
 }
 
+/// The index snapshot as read from its file, before it is compared with the keyframes.
+struct LoopDetector::LoadedIndex {
+  bool exists = false;
+  bool fingerprint_matches = false;
+  uint64_t covered = 0;
+  std::string error;         ///< reading or decoding failed: "corrupted (error)"
+  std::string other_config;  ///< decoded, but made with another HBST configuration
+  std::optional<HbstIndex> hbst, bev;
+  std::optional<BowDatabase> bow;
+};
+
 void LoopDetector::openDatabase() {
   const KeyframeStore::Mode mode =
       config_.read_only ? KeyframeStore::Mode::kReadOnly : KeyframeStore::Mode::kReadWrite;
@@ -317,6 +328,10 @@ void LoopDetector::openDatabase() {
           std::to_string(bytes) + " bytes) that an interrupted writer left");
     }
   }
+  // The index snapshot is read and decoded on a second thread meanwhile (it needs no keyframe);
+  // where no thread can be started, here after the keyframes (deferred).
+  std::future<LoadedIndex> index_file =
+      std::async(std::launch::async | std::launch::deferred, [this] { return readIndexFile(); });
   keyframes_.reserve(store_->size());
   store_->forEach(0, [&](Keyframe& k) {
     if (k.id != keyframes_.size()) {
@@ -335,7 +350,7 @@ void LoopDetector::openDatabase() {
       keyframes_.back().bev = std::move(*k.bev);
     }
   });
-  loadIndex();
+  loadIndex(index_file.get());
   if (config_.read_only) {
     session_ = 0;
   } else {
@@ -354,60 +369,79 @@ void LoopDetector::openDatabase() {
   session_start_ = keyframes_.size();
 }
 
-void LoopDetector::loadIndex() {
+LoopDetector::LoadedIndex LoopDetector::readIndexFile() const {
+  // Reads only the file and the configuration (no keyframe, no member that changes): it runs
+  // on its own thread while openDatabase() reads the keyframes.
   const std::string path = config_.database_dir + "/" + kSnapshotFile;
-  std::string rebuild_reason;
-  uint64_t covered = 0;
-  if (!pathExists(path)) {
-    rebuild_reason = "missing";
-  } else {
-    try {
-      const IndexSnapshot snapshot = readIndexSnapshot(path);
-      covered = snapshot.covered;
-      std::vector<uint8_t> main_bytes;
-      const std::vector<uint8_t>* payload = &snapshot.index;
-      if (index_->bev && snapshot.fingerprint == shapeFingerprint(shape()) &&
-          covered <= keyframes_.size()) {
-        // The main index's bytes after their length, then the bird's-eye index's.
-        BinaryReader in(snapshot.index, "index snapshot '" + path + "'");
-        const auto main_size = in.get<uint64_t>();
-        if (main_size > in.remaining()) in.fail("main index length does not fit");
-        const uint8_t* main = in.take(static_cast<std::size_t>(main_size));
-        main_bytes.assign(main, main + main_size);
-        payload = &main_bytes;
-        const std::size_t rest = in.remaining();
-        const uint8_t* bev = in.take(rest);
-        HbstIndex loaded = HbstIndex::deserialise(std::vector<uint8_t>(bev, bev + rest),
-                                                  "index snapshot '" + path + "' (bird's-eye)");
-        if (loaded.config() != config_.hbst || loaded.descriptorBits() != 256) {
-          throw std::invalid_argument("another bird's-eye HBST configuration");
-        }
-        *index_->bev = std::move(loaded);
+  LoadedIndex loaded;
+  loaded.exists = pathExists(path);
+  if (!loaded.exists) return loaded;
+  try {
+    const IndexSnapshot snapshot = readIndexSnapshot(path);
+    loaded.covered = snapshot.covered;
+    loaded.fingerprint_matches = snapshot.fingerprint == shapeFingerprint(shape());
+    if (!loaded.fingerprint_matches) return loaded;
+    const std::string what = "index snapshot '" + path + "'";
+    std::vector<uint8_t> main_bytes;
+    const std::vector<uint8_t>* payload = &snapshot.index;
+    if (index_->bev) {
+      // The main index's bytes after their length, then the bird's-eye index's.
+      BinaryReader in(snapshot.index, what);
+      const auto main_size = in.get<uint64_t>();
+      if (main_size > in.remaining()) in.fail("main index length does not fit");
+      const uint8_t* main = in.take(static_cast<std::size_t>(main_size));
+      main_bytes.assign(main, main + main_size);
+      payload = &main_bytes;
+      const std::size_t rest = in.remaining();
+      const uint8_t* bev = in.take(rest);
+      HbstIndex bev_index =
+          HbstIndex::deserialise(std::vector<uint8_t>(bev, bev + rest), what + " (bird's-eye)");
+      if (bev_index.config() != config_.hbst || bev_index.descriptorBits() != 256) {
+        throw std::invalid_argument("another bird's-eye HBST configuration");
       }
-      const std::vector<uint8_t>& bytes = *payload;
-      if (snapshot.fingerprint != shapeFingerprint(shape())) {
-        rebuild_reason = "stale (made with another configuration)";
-      } else if (covered > keyframes_.size()) {
-        rebuild_reason = "stale (covers " + std::to_string(covered) +
-                         " keyframes, the database has " + std::to_string(keyframes_.size()) + ")";
-      } else if (index_->hbst) {
-        HbstIndex loaded = HbstIndex::deserialise(bytes, "index snapshot '" + path + "'");
-        if (loaded.config() != config_.hbst ||
-            loaded.descriptorBits() != index_->hbst->descriptorBits()) {
-          rebuild_reason = "stale (another HBST configuration)";
-        } else {
-          *index_->hbst = std::move(loaded);
-        }
-      } else {
-        *index_->bow = BowDatabase::fromBytes(bytes, "index snapshot '" + path + "'", vocabulary_);
-        if (index_->bow->size() != covered) {
-          rebuild_reason = "corrupted (holds " + std::to_string(index_->bow->size()) +
-                           " images for " + std::to_string(covered) + " keyframes)";
-        }
-      }
-    } catch (const std::exception& e) {
-      rebuild_reason = std::string("corrupted (") + e.what() + ")";
+      loaded.bev = std::move(bev_index);
     }
+    if (index_->hbst) {
+      HbstIndex hbst = HbstIndex::deserialise(*payload, what);
+      if (hbst.config() != config_.hbst ||
+          hbst.descriptorBits() != index_->hbst->descriptorBits()) {
+        loaded.other_config = "stale (another HBST configuration)";
+      } else {
+        loaded.hbst = std::move(hbst);
+      }
+    } else {
+      loaded.bow = BowDatabase::fromBytes(*payload, what, vocabulary_);
+    }
+  } catch (const std::exception& e) {
+    loaded.error = std::string("corrupted (") + e.what() + ")";
+  }
+  return loaded;
+}
+
+void LoopDetector::loadIndex(LoadedIndex loaded) {
+  const std::string path = config_.database_dir + "/" + kSnapshotFile;
+  uint64_t covered = loaded.covered;
+  std::string rebuild_reason;
+  if (!loaded.exists) {
+    rebuild_reason = "missing";
+  } else if (!loaded.error.empty() && !loaded.fingerprint_matches) {
+    rebuild_reason = loaded.error;  // the file itself did not read
+  } else if (!loaded.fingerprint_matches) {
+    rebuild_reason = "stale (made with another configuration)";
+  } else if (covered > keyframes_.size()) {
+    rebuild_reason = "stale (covers " + std::to_string(covered) + " keyframes, the database has " +
+                     std::to_string(keyframes_.size()) + ")";
+  } else if (!loaded.error.empty()) {
+    rebuild_reason = loaded.error;
+  } else if (!loaded.other_config.empty()) {
+    rebuild_reason = loaded.other_config;
+  } else if (loaded.bow && loaded.bow->size() != covered) {
+    rebuild_reason = "corrupted (holds " + std::to_string(loaded.bow->size()) + " images for " +
+                     std::to_string(covered) + " keyframes)";
+  } else {
+    if (loaded.hbst) *index_->hbst = std::move(*loaded.hbst);
+    if (loaded.bow) *index_->bow = std::move(*loaded.bow);
+    if (loaded.bev) *index_->bev = std::move(*loaded.bev);
   }
   if (!rebuild_reason.empty()) {
     if (index_->hbst) index_->hbst->clear();

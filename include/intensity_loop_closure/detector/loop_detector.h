@@ -347,7 +347,12 @@ class LoopDetector {
   struct Index;
 
   void openDatabase();
-  void loadIndex();
+  struct LoadedIndex;
+  /// The index snapshot file, read and decoded (LoadedIndex says what made it unusable).
+  LoadedIndex readIndexFile() const;
+  /// Installs @p loaded when it fits the keyframes, else rebuilds the index from them; then
+  /// indexes the keyframes stored after the snapshot.
+  void loadIndex(LoadedIndex loaded);
   void addToIndex(const StoredKeyframe& keyframe);
   std::vector<LoopCandidate> retrieve(const Features& features, const BevFeatures& bev,
                                       uint64_t end);
