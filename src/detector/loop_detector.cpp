@@ -298,8 +298,8 @@ struct LoopDetector::LoadedIndex {
   bool exists = false;
   bool fingerprint_matches = false;
   uint64_t covered = 0;
-  std::string error;         ///< reading or decoding failed: "corrupted (error)"
-  std::string other_config;  ///< decoded, but made with another HBST configuration
+  std::string error;          ///< reading or decoding failed: "corrupted (error)"
+  bool other_config = false;  ///< decoded, but made with another HBST configuration
   std::optional<HbstIndex> hbst, bev;
   std::optional<BowDatabase> bow;
 };
@@ -382,35 +382,30 @@ LoopDetector::LoadedIndex LoopDetector::readIndexFile() const {
     loaded.fingerprint_matches = snapshot.fingerprint == shapeFingerprint(shape());
     if (!loaded.fingerprint_matches) return loaded;
     const std::string what = "index snapshot '" + path + "'";
-    std::vector<uint8_t> main_bytes;
-    const std::vector<uint8_t>* payload = &snapshot.index;
+    // Decoded where they are in the snapshot's bytes (no copies).
+    const uint8_t* main = snapshot.index.data();
+    std::size_t main_size = snapshot.index.size();
     if (index_->bev) {
       // The main index's bytes after their length, then the bird's-eye index's.
       BinaryReader in(snapshot.index, what);
-      const auto main_size = in.get<uint64_t>();
-      if (main_size > in.remaining()) in.fail("main index length does not fit");
-      const uint8_t* main = in.take(static_cast<std::size_t>(main_size));
-      main_bytes.assign(main, main + main_size);
-      payload = &main_bytes;
+      const auto length = in.get<uint64_t>();
+      if (length > in.remaining()) in.fail("main index length does not fit");
+      main_size = static_cast<std::size_t>(length);
+      main = in.take(main_size);
       const std::size_t rest = in.remaining();
-      const uint8_t* bev = in.take(rest);
-      HbstIndex bev_index =
-          HbstIndex::deserialise(std::vector<uint8_t>(bev, bev + rest), what + " (bird's-eye)");
+      HbstIndex bev_index = HbstIndex::deserialise(in.take(rest), rest, what + " (bird's-eye)");
       if (bev_index.config() != config_.hbst || bev_index.descriptorBits() != 256) {
         throw std::invalid_argument("another bird's-eye HBST configuration");
       }
       loaded.bev = std::move(bev_index);
     }
     if (index_->hbst) {
-      HbstIndex hbst = HbstIndex::deserialise(*payload, what);
-      if (hbst.config() != config_.hbst ||
-          hbst.descriptorBits() != index_->hbst->descriptorBits()) {
-        loaded.other_config = "stale (another HBST configuration)";
-      } else {
-        loaded.hbst = std::move(hbst);
-      }
+      HbstIndex hbst = HbstIndex::deserialise(main, main_size, what);
+      loaded.other_config =
+          hbst.config() != config_.hbst || hbst.descriptorBits() != index_->hbst->descriptorBits();
+      if (!loaded.other_config) loaded.hbst = std::move(hbst);
     } else {
-      loaded.bow = BowDatabase::fromBytes(*payload, what, vocabulary_);
+      loaded.bow = BowDatabase::fromBytes(main, main_size, what, vocabulary_);
     }
   } catch (const std::exception& e) {
     loaded.error = std::string("corrupted (") + e.what() + ")";
@@ -433,8 +428,8 @@ void LoopDetector::loadIndex(LoadedIndex loaded) {
                      std::to_string(keyframes_.size()) + ")";
   } else if (!loaded.error.empty()) {
     rebuild_reason = loaded.error;
-  } else if (!loaded.other_config.empty()) {
-    rebuild_reason = loaded.other_config;
+  } else if (loaded.other_config) {
+    rebuild_reason = "stale (another HBST configuration)";
   } else if (loaded.bow && loaded.bow->size() != covered) {
     rebuild_reason = "corrupted (holds " + std::to_string(loaded.bow->size()) + " images for " +
                      std::to_string(covered) + " keyframes)";

@@ -205,9 +205,15 @@ BowDatabase BowDatabase::load(const std::string& path,
 
 BowDatabase BowDatabase::fromBytes(const std::vector<uint8_t>& bytes, const std::string& what,
                                    std::shared_ptr<const BowVocabulary> vocabulary) {
+  return fromBytes(bytes.data(), bytes.size(), what, std::move(vocabulary));
+}
+
+BowDatabase BowDatabase::fromBytes(const uint8_t* bytes, std::size_t length,
+                                   const std::string& what,
+                                   std::shared_ptr<const BowVocabulary> vocabulary) {
   BowDatabase db(std::move(vocabulary));
-  const std::vector<uint8_t> payload = openEnvelope(bytes, kMagic, kVersion, what);
-  BinaryReader in(payload, what);
+  const EnvelopeView payload = viewEnvelope(bytes, length, kMagic, kVersion, what);
+  BinaryReader in(payload.payload, payload.size, what);
   const auto checksum = in.get<uint32_t>();
   const auto word_count = in.get<uint64_t>();
   const auto kind = in.get<uint8_t>();

@@ -681,7 +681,11 @@ HbstIndex HbstIndex::load(const std::string& path) {
 }
 
 HbstIndex HbstIndex::deserialise(const std::vector<uint8_t>& bytes, const std::string& what) {
-  MemoryPayload in(viewEnvelope(bytes.data(), bytes.size(), kMagic, kVersion, what), what);
+  return deserialise(bytes.data(), bytes.size(), what);
+}
+
+HbstIndex HbstIndex::deserialise(const uint8_t* bytes, std::size_t size, const std::string& what) {
+  MemoryPayload in(viewEnvelope(bytes, size, kMagic, kVersion, what), what);
   return fromSource(in);
 }
 

@@ -104,6 +104,9 @@ class BowDatabase {
   /// @brief Same from bytes in memory; @p what names them in errors.
   static BowDatabase fromBytes(const std::vector<uint8_t>& bytes, const std::string& what,
                                std::shared_ptr<const BowVocabulary> vocabulary);
+  /// @brief The same from @p length bytes at @p bytes (no copy of them).
+  static BowDatabase fromBytes(const uint8_t* bytes, std::size_t length, const std::string& what,
+                               std::shared_ptr<const BowVocabulary> vocabulary);
 
  private:
   /// One image in the posting list of a word.

@@ -238,6 +238,8 @@ class HbstIndex {
   /// @brief The tree held in envelope bytes; @p what names them in errors.
   static HbstIndex deserialise(const std::vector<uint8_t>& bytes,
                                const std::string& what = "HBST index");
+  /// @brief The same from @p size bytes at @p bytes (e.g. a part of a larger buffer, no copy).
+  static HbstIndex deserialise(const uint8_t* bytes, std::size_t size, const std::string& what);
 
   /// @brief Removes every descriptor (keeps the width and the configuration).
   void clear();
