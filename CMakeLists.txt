@@ -102,7 +102,7 @@ find_package(ZLIB REQUIRED)
 if(NOT ILC_CORE_ONLY)
   find_package(catkin REQUIRED COMPONENTS
     roscpp nodelet pluginlib rosbag sensor_msgs std_msgs geometry_msgs visualization_msgs
-    image_transport cv_bridge tf2_ros tf2_msgs nav_msgs message_generation)
+    image_transport cv_bridge tf2 tf2_ros tf2_msgs nav_msgs message_generation)
   add_message_files(FILES LoopClosure.msg LoopClosureArray.msg StageTiming.msg)
   add_service_files(FILES SaveDatabase.srv ResetSession.srv GetStatus.srv GetKeyframe.srv)
   generate_messages(DEPENDENCIES std_msgs geometry_msgs)
@@ -527,9 +527,9 @@ target_include_directories(ilc_ros SYSTEM PUBLIC ${catkin_INCLUDE_DIRS}
 target_link_libraries(ilc_ros PUBLIC ilc_io ${catkin_LIBRARIES})
 add_dependencies(ilc_ros ${PROJECT_NAME}_generate_messages_cpp)
 ilc_target_warnings(ilc_ros)
-# Bags, for the tools and tests (not the nodelet): rosbag::View reading, and writing simulated
-# drives (hence the simulator).
-add_library(ilc_rosbag src/ros/bag_reader.cpp src/ros/bag_writer.cpp)
+# Bags, for the tools and tests (not the nodelet): rosbag::View reading of clouds, tf and
+# odometry, and writing simulated drives (hence the simulator).
+add_library(ilc_rosbag src/ros/bag_reader.cpp src/ros/bag_writer.cpp src/ros/bag_poses.cpp)
 target_link_libraries(ilc_rosbag PUBLIC ilc_ros ilc_sim)
 ilc_target_warnings(ilc_rosbag)
 target_sources(ilc PRIVATE src/tools/bag_io_ros.cpp)
@@ -622,6 +622,13 @@ if(CATKIN_ENABLE_TESTING)
     ${GTEST_MAIN_LIBRARIES})
   target_include_directories(test_bag_writer SYSTEM PRIVATE ${catkin_INCLUDE_DIRS})
   ilc_target_warnings(test_bag_writer)
+  # The poses a bag carries (tf, nav_msgs/Odometry) and `ilc detect`'s use of them (issue 20).
+  catkin_add_gtest(test_bag_poses test/ros/test_bag_poses.cpp)
+  target_link_libraries(test_bag_poses ilc_rosbag ilc_test_support nlohmann_json::nlohmann_json
+    ${GTEST_MAIN_LIBRARIES})
+  target_compile_definitions(test_bag_poses PRIVATE ILC_BINARY="$<TARGET_FILE:ilc>")
+  add_dependencies(test_bag_poses ilc)
+  ilc_target_warnings(test_bag_poses)
   catkin_add_gtest(test_simulate_cli test/ros/test_simulate_cli.cpp)
   target_link_libraries(test_simulate_cli ilc_rosbag ilc_test_support nlohmann_json::nlohmann_json
     ${GTEST_MAIN_LIBRARIES})
@@ -663,6 +670,13 @@ if(CATKIN_ENABLE_TESTING)
     add_dependencies(test_${name} ilc_nodelet loop_closure_node pose_graph_node lio_sam_bridge)
     ilc_target_warnings(test_${name})
   endforeach()
+  # `ilc detect` gives the nodelet's keyframes and closures on one drive (issue 20).
+  add_rostest_gtest(test_detect_matches_nodelet test/rostest/detect_matches_nodelet.test
+    test/rostest/test_detect_matches_nodelet.cpp)
+  target_link_libraries(test_detect_matches_nodelet ilc_rostest_support)
+  target_compile_definitions(test_detect_matches_nodelet PRIVATE ILC_BINARY="$<TARGET_FILE:ilc>")
+  add_dependencies(test_detect_matches_nodelet ilc_nodelet ilc)
+  ilc_target_warnings(test_detect_matches_nodelet)
   # The nodelet's thresholds at run time (issue 20): only with dynamic_reconfigure.
   if(ILC_DYNAMIC_RECONFIGURE)
     add_rostest_gtest(test_reconfigure test/rostest/reconfigure.test

@@ -25,6 +25,7 @@
   <depend>visualization_msgs</depend>
   <depend>image_transport</depend>
   <depend>cv_bridge</depend>
+  <depend>tf2</depend>
   <depend>tf2_ros</depend>
   <depend>tf2_msgs</depend>
   <depend>nav_msgs</depend>

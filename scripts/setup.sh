@@ -29,7 +29,7 @@ fi
 packages=(
   build-essential cmake catkin googletest libgtest-dev
   libroscpp-dev libnodeletlib-dev pluginlib-dev libpcl-ros-dev libpcl-conversions-dev
-  libcv-bridge-dev libtf2-ros-dev libtf2-msgs-dev libimage-transport-dev librosbag-dev librostest-dev
+  libcv-bridge-dev libtf2-dev libtf2-ros-dev libtf2-msgs-dev libimage-transport-dev librosbag-dev librostest-dev
   libstd-msgs-dev libsensor-msgs-dev libgeometry-msgs-dev libvisualization-msgs-dev libnav-msgs-dev
   libdynamic-reconfigure-config-init-mutex-dev python3-dynamic-reconfigure python3-roslib
   ros-std-msgs ros-geometry-msgs ros-sensor-msgs ros-visualization-msgs ros-nav-msgs

@@ -7,11 +7,14 @@
 #include <cstddef>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include <Eigen/Geometry>
 
+#include "intensity_loop_closure/eval/ground_truth.h"
 #include "intensity_loop_closure/image/cloud_decoder.h"
 #include "intensity_loop_closure/image/point_buffer.h"
 #include "intensity_loop_closure/sim/sim_output.h"
@@ -45,6 +48,31 @@ BagScan readBagScan(const std::string& bag, std::size_t index, const std::string
 
 /// @brief Number of PointCloud2 messages on @p topic, from the bag's index.
 std::size_t countBagScans(const std::string& bag, const std::string& topic);
+
+/// @brief A bag's tf for pose lookups (ros/bag_poses.h's BagTransforms: tf2's rules, read
+/// forward in time as the lookups ask).
+class BagTf {
+ public:
+  virtual ~BagTf() = default;
+  /// @brief The pose of @p frame in @p fixed at @p stamp; nullopt with tf's reason in @p why.
+  virtual std::optional<Eigen::Isometry3d> lookup(const std::string& fixed,
+                                                  const std::string& frame, double stamp,
+                                                  std::string* why) = 0;
+};
+
+/// @brief The tf of @p bag (/tf and /tf_static).
+std::unique_ptr<BagTf> openBagTf(const std::string& bag);
+
+/// @brief The poses of a nav_msgs/Odometry topic: @p child_frame_id in @p frame_id.
+struct BagOdometryTrack {
+  std::vector<StampedPose> poses;  ///< in the bag's order
+  std::string frame_id, child_frame_id;
+  std::size_t left_out = 0;  ///< messages whose pose is not finite or not a unit quaternion
+};
+
+/// @brief The odometry on @p topic (ros/bag_poses.h's readBagOdometry). Throws
+/// std::runtime_error when its messages change frame_id or child_frame_id.
+BagOdometryTrack readBagOdometryTopic(const std::string& bag, const std::string& topic);
 
 /// @brief The messages `ilc simulate` writes: clouds, tf, odometry and sensor metadata.
 class SimulationBag {

@@ -26,6 +26,14 @@ std::size_t countBagScans(const std::string& bag, const std::string&) {
   unavailable("cannot read '" + bag + "'");
 }
 
+std::unique_ptr<BagTf> openBagTf(const std::string& bag) {
+  unavailable("cannot read the tf of '" + bag + "'");
+}
+
+BagOdometryTrack readBagOdometryTopic(const std::string& bag, const std::string&) {
+  unavailable("cannot read the odometry of '" + bag + "'");
+}
+
 std::unique_ptr<SimulationBag> openSimulationBag(const std::string& path, const std::string&) {
   unavailable("cannot write '" + path + "' (use --no-bag, with --kitti for scans)");
 }

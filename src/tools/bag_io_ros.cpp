@@ -1,6 +1,7 @@
 // bag_io.h for the catkin build: rosbag through ros/bag_reader.h and ros/bag_writer.h.
 #include "bag_io.h"
 
+#include "intensity_loop_closure/ros/bag_poses.h"
 #include "intensity_loop_closure/ros/bag_reader.h"
 #include "intensity_loop_closure/ros/bag_writer.h"
 
@@ -16,6 +17,18 @@ BagScan toScan(BagCloud& cloud) {
   scan.index = cloud.index;
   return scan;
 }
+
+class RosBagTf : public BagTf {
+ public:
+  explicit RosBagTf(const std::string& bag) : transforms_(bag) {}
+  std::optional<Eigen::Isometry3d> lookup(const std::string& fixed, const std::string& frame,
+                                          double stamp, std::string* why) override {
+    return transforms_.lookup(fixed, frame, stamp, why);
+  }
+
+ private:
+  BagTransforms transforms_;
+};
 
 class RosSimulationBag : public SimulationBag {
  public:
@@ -61,6 +74,26 @@ BagScan readBagScan(const std::string& bag, std::size_t index, const std::string
 
 std::size_t countBagScans(const std::string& bag, const std::string& topic) {
   return countBagClouds(bag, topic);
+}
+
+std::unique_ptr<BagTf> openBagTf(const std::string& bag) { return std::make_unique<RosBagTf>(bag); }
+
+BagOdometryTrack readBagOdometryTopic(const std::string& bag, const std::string& topic) {
+  BagOdometryTrack track;
+  const std::vector<BagOdometryPose> poses = readBagOdometry(bag, topic, &track.left_out);
+  for (const BagOdometryPose& p : poses) {
+    if (track.poses.empty()) {
+      track.frame_id = p.frame_id;
+      track.child_frame_id = p.child_frame_id;
+    } else if (p.frame_id != track.frame_id || p.child_frame_id != track.child_frame_id) {
+      throw std::runtime_error("odometry topic '" + topic + "' of '" + bag + "' changes frames (" +
+                               track.child_frame_id + " in " + track.frame_id + ", then " +
+                               p.child_frame_id + " in " + p.frame_id + " at " +
+                               std::to_string(p.stamp) + "): one pose track per topic is needed");
+    }
+    track.poses.push_back(StampedPose{p.stamp, p.pose});
+  }
+  return track;
 }
 
 std::unique_ptr<SimulationBag> openSimulationBag(const std::string& path,

@@ -1,8 +1,8 @@
 // `ilc detect`: the detector on any recording, without ground truth, as the nodelet runs it: every
-// scan queried, then kept as a keyframe; closures.csv for a backend, and with --odometry the
-// pose graph (g2o) and the trajectory the reference backend makes of the closures. With
-// --database the keyframes persist (or continue a database) exactly as in the nodelet,
-// including the memory fallback when the database stops taking writes.
+// scan queried, then kept as a keyframe; closures.csv for a backend, and with poses (--odometry,
+// --odometry-topic or --tf-frame) the pose graph (g2o) and the trajectory the reference backend
+// makes of the closures. With --database the keyframes persist (or continue a database) exactly
+// as in the nodelet, including the memory fallback when the database stops taking writes.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -16,6 +16,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "bag_io.h"
 #include "commands.h"
 #include "input_loader.h"
 #include "intensity_loop_closure/backend/closure_graph.h"
@@ -41,6 +42,8 @@ struct DetectOptions {
   bool no_deskew = false;            ///< leave the scans as measured even with --odometry
   std::string local_map = "preset";  ///< "preset", "on" or "off": keyframe images from a local map
   std::string odometry;              ///< TUM file of the poses the scans come with ("" = none)
+  std::string odometry_topic;        ///< nav_msgs/Odometry topic of the bag ("" = none)
+  std::string tf_frame;              ///< the bag's tf: poses of the scans' frame in this frame
   double stamp_tolerance = 0.05;
   double rate = 10.0;  ///< Hz, for inputs without stamps (KITTI .bin, PCD)
   int exclusion_window = -1;
@@ -112,6 +115,143 @@ void writeG2o(const std::string& path,
   if (!out) throw std::runtime_error("cannot write '" + path + "'");
 }
 
+/// Where the scans' poses come from: a pose track of the sensor frame (--odometry's TUM file,
+/// or the bag's --odometry-topic, moved to the scans' frame by the bag's tf when its child frame
+/// is another), taken as associatePose() and sweepMotion() say; or the bag's tf (--tf-frame),
+/// looked up as the nodelet looks up its tf buffer.
+class ScanPoses {
+ public:
+  explicit ScanPoses(const DetectOptions& o) : o_(o) {
+    const int sources = (o.odometry.empty() ? 0 : 1) + (o.odometry_topic.empty() ? 0 : 1) +
+                        (o.tf_frame.empty() ? 0 : 1);
+    if (sources > 1) {
+      throw std::invalid_argument(
+          "--odometry, --odometry-topic and --tf-frame are three sources of the scans' poses: "
+          "give one");
+    }
+    if ((!o.odometry_topic.empty() || !o.tf_frame.empty()) && !endsWith(o.input, ".bag")) {
+      throw std::invalid_argument(
+          std::string(o.tf_frame.empty() ? "--odometry-topic" : "--tf-frame") +
+          " reads the poses from the bag, and '" + o.input +
+          "' is not a .bag (give --odometry with a TUM file)");
+    }
+    if (!o.odometry.empty()) {
+      track_ = sortedByStamp(readGroundTruth(o.odometry, PoseFormat::kTum));
+      source_ = "TUM file " + o.odometry;
+    }
+    if (!o.tf_frame.empty()) {
+      tf_ = openBagTf(o.input);
+      source_ = "the bag's tf in '" + o.tf_frame + "'";
+    }
+  }
+
+  bool enabled() const { return !o_.odometry.empty() || !o_.odometry_topic.empty() || tf_; }
+
+  /// Before the first scan: the odometry topic's poses, in the scans' frame @p frame.
+  void start(const std::string& frame, double stamp) {
+    if (o_.odometry_topic.empty()) return;
+    const BagOdometryTrack odometry = readBagOdometryTopic(o_.input, o_.odometry_topic);
+    odometry_left_out_ = odometry.left_out;
+    source_ = "odometry topic " + o_.odometry_topic + " (" + odometry.child_frame_id + " in " +
+              odometry.frame_id + ")";
+    Eigen::Isometry3d extrinsic = Eigen::Isometry3d::Identity();  // scans' frame in the child's
+    if (!odometry.child_frame_id.empty() && odometry.child_frame_id != frame) {
+      // The sensor's mounting from the bag's tf (static in practice), at the first scan.
+      const std::unique_ptr<BagTf> tf = openBagTf(o_.input);
+      std::string why;
+      const std::optional<Eigen::Isometry3d> mount =
+          tf->lookup(odometry.child_frame_id, frame, stamp, &why);
+      if (!mount) {
+        throw std::runtime_error("odometry topic '" + o_.odometry_topic + "' gives the pose of '" +
+                                 odometry.child_frame_id + "', the scans are in '" + frame +
+                                 "', and the bag's tf does not relate them (" + why + ")");
+      }
+      extrinsic = *mount;
+      source_ += ", scans' frame " + frame + " by the bag's tf";
+    }
+    std::vector<StampedPose> poses = odometry.poses;
+    for (StampedPose& p : poses) p.pose = p.pose * extrinsic;
+    track_ = sortedByStamp(std::move(poses));
+  }
+
+  /// The sensor's motion over the sweep that starts at @p t.
+  std::optional<SweepMotion> sweep(const std::string& frame, double t, double period) {
+    if (!tf_) return sweepMotion(track_, t, period, o_.stamp_tolerance);
+    // The nodelet's rule: the pose at the end of the sweep, else constant velocity from the
+    // previous scan's pose.
+    const std::optional<Eigen::Isometry3d> a = lookup(frame, t, false);
+    if (!a) return std::nullopt;
+    std::optional<SweepMotion> motion;
+    if (const std::optional<Eigen::Isometry3d> b = lookup(frame, t + period, false)) {
+      motion = SweepMotion::between(*a, t, *b, t + period);
+    } else if (last_ && t - last_->first > 1e-3 && t - last_->first <= 3.0 * period) {
+      motion = SweepMotion::between(last_->second, last_->first, *a, t);
+    }
+    last_ = std::make_pair(t, *a);
+    return motion;
+  }
+
+  /// The scan's pose at @p t (counted in counts()).
+  std::optional<Eigen::Isometry3d> at(const std::string& frame, double t) {
+    if (!tf_) return associatePose(track_, t, o_.stamp_tolerance, counts_);
+    return lookup(frame, t, true);
+  }
+
+  const PoseAssociation& counts() const { return counts_; }
+
+  nlohmann::json summary() const {
+    nlohmann::json j = {{"source", source_},
+                        {"scans_with_pose", counts_.exact + counts_.interpolated + counts_.nearest},
+                        {"scans_without_pose", counts_.missing}};
+    if (tf_) {
+      j["last_tf_error"] = last_tf_error_;
+    } else {
+      j["exact"] = counts_.exact;
+      j["interpolated"] = counts_.interpolated;
+      j["nearest"] = counts_.nearest;
+      j["max_offset_s"] = counts_.max_offset;
+    }
+    if (!o_.odometry_topic.empty()) j["odometry_messages_left_out"] = odometry_left_out_;
+    return j;
+  }
+
+ private:
+  std::optional<Eigen::Isometry3d> lookup(const std::string& frame, double t, bool count) {
+    std::string why;
+    std::optional<Eigen::Isometry3d> pose = tf_->lookup(o_.tf_frame, frame, t, &why);
+    if (count) {
+      if (pose) {
+        ++counts_.exact;
+      } else {
+        ++counts_.missing;
+        if (last_tf_error_.empty() && !o_.quiet) {
+          std::ostringstream line;
+          line << "ilc detect: tf: no pose of '" << frame << "' in '" << o_.tf_frame << "' at "
+               << std::fixed << std::setprecision(3) << t << " (" << why
+               << "); such scans get no pose (counted in summary.json)\n";
+          std::cerr << line.str();
+        }
+        last_tf_error_ = why;
+      }
+    }
+    return pose;
+  }
+
+  static bool endsWith(const std::string& s, const std::string& suffix) {
+    return s.size() >= suffix.size() &&
+           s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  }
+
+  const DetectOptions& o_;
+  std::vector<StampedPose> track_;
+  std::unique_ptr<BagTf> tf_;
+  std::string source_ = "none";
+  PoseAssociation counts_;
+  std::optional<std::pair<double, Eigen::Isometry3d>> last_;  // tf: the last sweep start's pose
+  std::string last_tf_error_;
+  std::size_t odometry_left_out_ = 0;
+};
+
 void runDetect(DetectOptions o) {
   DetectorSettings settings = loadDetectorSettings(o.config);
   if (o.sensor.empty() && !o.config.empty() && settings.sensor_given) {
@@ -128,10 +268,7 @@ void runDetect(DetectOptions o) {
   if (o.no_deskew) config.deskew.enabled = false;
   std::filesystem::create_directories(o.out);
 
-  std::vector<StampedPose> odometry;
-  if (!o.odometry.empty()) {
-    odometry = sortedByStamp(readGroundTruth(o.odometry, PoseFormat::kTum));
-  }
+  ScanPoses poses(o);
 
   const std::string csv_path = o.out + "/closures.csv";
   std::ofstream csv(csv_path);
@@ -149,7 +286,6 @@ void runDetect(DetectOptions o) {
   const std::size_t planned = o.max_scans > 0 ? std::min(total, o.max_scans) : total;
   Progress progress("detecting", !o.quiet);
   std::size_t scans = 0, rejected = 0, kept = 0, persisted = 0;
-  PoseAssociation association;  // counts only: the poses go to the detector scan by scan
   std::size_t with_closure = 0;
   std::vector<double> total_ms;
   std::vector<LoopClosure> closures;
@@ -165,6 +301,7 @@ void runDetect(DetectOptions o) {
     if (!detector) {
       config.projection = scan.preset.projection;
       sensor = scan.preset.name;
+      poses.start(scan.frame_id, scan.stamp);
       local_map.emplace(localMapChoice(scan.preset.local_map, o.local_map), scan.preset.projection);
       detector = std::make_unique<LoopDetector>(
           config,
@@ -184,14 +321,12 @@ void runDetect(DetectOptions o) {
     const PointView view = scan.points.view();
     const double start = scan_stamp + sweepReferenceOffset(view, config.deskew);
     std::optional<SweepMotion> motion;
-    if (!odometry.empty()) {
-      motion = sweepMotion(odometry, start, config.deskew.sweep_period, o.stamp_tolerance);
-    }
+    if (poses.enabled()) motion = poses.sweep(scan.frame_id, start, config.deskew.sweep_period);
     deskew(view, motion, config.deskew, deskewed);  // its arrays reused scan after scan
     ++deskew_outcomes[toString(deskewed.outcome)];
     const double stamp = scan_stamp + deskewed.reference_offset;
     std::optional<Eigen::Isometry3d> pose;
-    if (!odometry.empty()) pose = associatePose(odometry, stamp, o.stamp_tolerance, association);
+    if (poses.enabled()) pose = poses.at(scan.frame_id, stamp);
     ++scans;
     if (detector->frameId() != scan.frame_id) detector->setFrameId(scan.frame_id);
     DetectionResult r;
@@ -276,8 +411,9 @@ void runDetect(DetectOptions o) {
   j["deskew"] = {{"enabled", config.deskew.enabled},
                  {"reference", "start of the sweep"},
                  {"outcomes", deskew_outcomes}};
-  j["local_map"] = local_map->summary(odometry.empty() ? "none (every keyframe from its own scan)"
-                                                       : "--odometry");
+  j["poses"] = poses.summary();
+  j["local_map"] = local_map->summary(poses.enabled() ? "the scans' poses"
+                                                      : "none (every keyframe from its own scan)");
   j["median_ms"] = total_ms.empty() ? 0.0 : quantile(total_ms, 0.5);
   j["p95_ms"] = total_ms.empty() ? 0.0 : quantile(total_ms, 0.95);
   nlohmann::json db;
@@ -291,8 +427,8 @@ void runDetect(DetectOptions o) {
   db["persist_failures"] = status.persist_failures;
   db["last_persist_error"] = status.last_persist_error;
   j["database"] = db;
-  if (!odometry.empty()) {
-    j["keyframes_without_pose"] = association.missing;
+  if (poses.enabled()) {
+    j["keyframes_without_pose"] = poses.counts().missing;
     writeTum(o.out + "/keyframes_tum.txt", keyframe_tum);
     writeG2o(o.out + "/graph.g2o", keyframe_poses, closures, OdometryNoise{});
     if (graph.counts().keyframes > 1) {
@@ -335,7 +471,7 @@ void runDetect(DetectOptions o) {
     std::cout << "\n";
   }
   std::cout << "wrote " << o.out << "/closures.csv"
-            << (odometry.empty() ? "" : ", keyframes_tum.txt, graph.g2o, optimised_tum.txt")
+            << (poses.enabled() ? ", keyframes_tum.txt, graph.g2o, optimised_tum.txt" : "")
             << " and summary.json\n";
 }
 
@@ -359,10 +495,10 @@ void addDetectCommand(CLI::App& app) {
                   "Keep the keyframes in a persistent database in DIR, or continue the one there "
                   "(default: in memory)");
   cmd->add_flag("--no-deskew", o->no_deskew,
-                "With --odometry: leave the scans as measured instead of moving every point to "
+                "With poses: leave the scans as measured instead of moving every point to "
                 "the start of its sweep (deskew: in the configuration)");
   cmd->add_option("--local-map", o->local_map,
-                  "Keyframe images from a local map of the last scans, registered by --odometry "
+                  "Keyframe images from a local map of the last scans, registered by the poses "
                   "(local_map: in the sensor preset, on for the VLP-16): preset, on or off")
       ->check(CLI::IsMember({"preset", "on", "off"}));
   cmd->add_flag("--read-only", o->read_only,
@@ -370,8 +506,15 @@ void addDetectCommand(CLI::App& app) {
   cmd->add_option("--odometry", o->odometry,
                   "TUM file of the poses the scans come with (odometry): keyframes get poses, "
                   "and graph.g2o / optimised_tum.txt are written");
+  cmd->add_option("--odometry-topic", o->odometry_topic,
+                  "The bag's nav_msgs/Odometry topic as the poses (as --odometry; its child frame "
+                  "moved to the scans' frame by the bag's tf when they differ)");
+  cmd->add_option("--tf-frame", o->tf_frame,
+                  "The bag's tf as the poses: the scans' frame in this fixed frame (e.g. odom), "
+                  "looked up as the nodelet's fixed_frame");
   cmd->add_option("--stamp-tolerance", o->stamp_tolerance,
-                  "Seconds between a scan's stamp and the odometry pose it takes")
+                  "Seconds between a scan's stamp and the odometry pose it takes (--odometry, "
+                  "--odometry-topic; tf interpolates between any two of its transforms)")
       ->default_val(0.05)
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--rate", o->rate, "Hz: stamps for inputs that have none (KITTI .bin, PCD)")

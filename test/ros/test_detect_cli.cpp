@@ -6,6 +6,8 @@
 // the database exactly what was written.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -248,6 +250,163 @@ TEST_F(DetectCli, AFullDiskDoesNotSwitchLoopClosureOff) {
   std::printf("[ measured ] disk full after %zu keyframes: %zu closures, as without a database\n",
               written, full.size());
   for (const auto& dir : {db, out, out2}) std::filesystem::remove_all(dir);
+}
+
+/// One row of closures.csv: ids, inliers and the transform.
+struct CsvClosure {
+  uint64_t query_id = 0, match_id = 0;
+  double query_stamp = 0.0, match_stamp = 0.0;
+  int inliers = 0;
+  Eigen::Isometry3d transform = Eigen::Isometry3d::Identity();
+};
+
+std::vector<CsvClosure> readClosures(const std::string& path) {
+  std::ifstream f(path);
+  std::vector<CsvClosure> out;
+  std::string line;
+  std::getline(f, line);  // header
+  while (std::getline(f, line)) {
+    std::vector<double> v;
+    std::istringstream fields(line);
+    std::string cell;
+    while (std::getline(fields, cell, ',')) v.push_back(std::stod(cell));
+    if (v.size() < 17) {
+      ADD_FAILURE() << "short row in " << path << ": " << line;
+      continue;
+    }
+    CsvClosure c;
+    c.query_id = static_cast<uint64_t>(v[0]);
+    c.query_stamp = v[1];
+    c.match_id = static_cast<uint64_t>(v[3]);
+    c.match_stamp = v[4];
+    c.inliers = static_cast<int>(v[8]);
+    c.transform.translation() = Eigen::Vector3d(v[10], v[11], v[12]);
+    c.transform.linear() = Eigen::Quaterniond(v[16], v[13], v[14], v[15]).toRotationMatrix();
+    out.push_back(c);
+  }
+  return out;
+}
+
+/// Metres and degrees between two poses.
+std::pair<double, double> poseDifference(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  const Eigen::Isometry3d d = a.inverse() * b;
+  return {d.translation().norm(), Eigen::AngleAxisd(d.linear()).angle() * 180.0 / M_PI};
+}
+
+TEST_F(DetectCli, TheBagsOdometryTopicGivesTheRunOfItsTumFile) {
+  // The simulated bag carries the noisy odometry of odometry_tum.txt also as nav_msgs/Odometry
+  // of the sensor frame (/odometry/noisy, full precision; the TUM file has 6 decimals): the same
+  // keyframes and closures, transforms within what the rounding moves.
+  const std::string out = tempDir("odometry_topic");
+  const CommandResult r =
+      ilc::test::runIlc("detect " + sim_ + "/sequence.bag --odometry-topic /odometry/noisy " +
+                        "--every-scan -q --out " + out);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const nlohmann::json j = readJson(out + "/summary.json");
+  EXPECT_NE(j["poses"]["source"].get<std::string>().find("/odometry/noisy"), std::string::npos)
+      << j["poses"];
+  EXPECT_EQ(j["poses"]["scans_with_pose"], 589);
+  EXPECT_EQ(j["keyframes_without_pose"], 0);
+  const std::vector<CsvClosure> topic = readClosures(out + "/closures.csv");
+  const std::vector<CsvClosure> file = readClosures(memory_ + "/closures.csv");
+  ASSERT_EQ(topic.size(), file.size());
+  ASSERT_GT(file.size(), 0U);
+  double worst_m = 0.0, worst_deg = 0.0;
+  for (std::size_t i = 0; i < file.size(); ++i) {
+    EXPECT_EQ(topic[i].query_id, file[i].query_id) << "closure " << i;
+    EXPECT_EQ(topic[i].match_id, file[i].match_id) << "closure " << i;
+    EXPECT_EQ(topic[i].inliers, file[i].inliers) << "closure " << i;
+    const auto [m, deg] = poseDifference(topic[i].transform, file[i].transform);
+    worst_m = std::max(worst_m, m);
+    worst_deg = std::max(worst_deg, deg);
+  }
+  std::printf(
+      "[ measured ] %zu closures by the odometry topic, as by the TUM file; transforms "
+      "apart by at most %.2g m, %.2g deg\n",
+      file.size(), worst_m, worst_deg);
+  EXPECT_LT(worst_m, 1e-3);
+  EXPECT_LT(worst_deg, 1e-2);
+  std::filesystem::remove_all(out);
+}
+
+TEST_F(DetectCli, TheBagsTfGivesEveryKeyframeItsTruePose) {
+  // The simulator's /tf is the ground truth (odom -> os_sensor at 50 Hz): with --tf-frame odom
+  // each keyframe's pose is the ground truth at its stamp, and so is the truth each closure is
+  // judged against.
+  const std::string out = tempDir("tf");
+  const CommandResult r =
+      ilc::test::runIlc("detect " + sim_ + "/sequence.bag --tf-frame odom -q --out " + out);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const nlohmann::json j = readJson(out + "/summary.json");
+  EXPECT_EQ(j["poses"]["scans_with_pose"], 589);
+  EXPECT_EQ(j["poses"]["scans_without_pose"], 0);
+  EXPECT_EQ(j["deskew"]["outcomes"]["applied"], 589);
+  const std::vector<ilc::StampedPose> truth = ilc::sortedByStamp(
+      ilc::readGroundTruth(sim_ + "/ground_truth_tum.txt", ilc::PoseFormat::kTum));
+  const std::vector<ilc::StampedPose> keyframes =
+      ilc::readGroundTruth(out + "/keyframes_tum.txt", ilc::PoseFormat::kTum);
+  // The keyframe policy by the true poses: a keyframe every 3 m (at most a third of the scans).
+  ASSERT_GT(keyframes.size(), 1U);
+  EXPECT_LE(3 * keyframes.size(), 589U + 3U);
+  ilc::PoseAssociation counts;
+  double worst = 0.0;
+  for (const ilc::StampedPose& k : keyframes) {
+    const auto t = ilc::associatePose(truth, k.stamp, 1e-4, counts);
+    ASSERT_TRUE(t) << "no ground truth at " << k.stamp;
+    worst = std::max(worst, poseDifference(*t, k.pose).first);
+  }
+  EXPECT_EQ(counts.exact, keyframes.size());
+  EXPECT_LT(worst, 1e-5);  // the TUM files' 6 decimals
+  // Every closure against the true relative pose of its keyframes: none wrong by the trust
+  // issue's 2 m / 10 degrees.
+  const std::vector<CsvClosure> closures = readClosures(out + "/closures.csv");
+  ASSERT_GT(closures.size(), 0U);
+  double worst_m = 0.0, worst_deg = 0.0;
+  for (const CsvClosure& c : closures) {
+    const auto q = ilc::associatePose(truth, c.query_stamp, 1e-4, counts);
+    const auto m = ilc::associatePose(truth, c.match_stamp, 1e-4, counts);
+    ASSERT_TRUE(q && m) << "closure " << c.query_id << " -> " << c.match_id;
+    const auto [dm, ddeg] = poseDifference(m->inverse() * *q, c.transform);
+    worst_m = std::max(worst_m, dm);
+    worst_deg = std::max(worst_deg, ddeg);
+  }
+  std::printf(
+      "[ measured ] poses from tf: %zu keyframes at their true poses (%.1g m), %zu "
+      "closures, worst %.3f m / %.3f deg from the truth\n",
+      keyframes.size(), worst, closures.size(), worst_m, worst_deg);
+  EXPECT_LT(worst_m, 2.0);
+  EXPECT_LT(worst_deg, 10.0);
+  std::filesystem::remove_all(out);
+}
+
+TEST_F(DetectCli, AFrameTheBagsTfLacksLeavesScansWithoutPoseAndSaysSo) {
+  const std::string out = tempDir("tf_map");
+  const CommandResult r = ilc::test::runIlc(
+      "detect " + sim_ + "/sequence.bag --tf-frame map --max-scans 30 --out " + out);
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("tf: no pose of 'os_sensor' in 'map'"), std::string::npos) << r.out;
+  const nlohmann::json j = readJson(out + "/summary.json");
+  EXPECT_EQ(j["scans"], 30);
+  EXPECT_EQ(j["poses"]["scans_without_pose"], 30);
+  EXPECT_EQ(j["keyframes_without_pose"], 30);
+  EXPECT_FALSE(j["poses"]["last_tf_error"].get<std::string>().empty());
+  std::filesystem::remove_all(out);
+}
+
+TEST_F(DetectCli, PoseSourcesAreCheckedBeforeAnyScan) {
+  const std::string out = tempDir("bad_poses");
+  const std::string bag = sim_ + "/sequence.bag";
+  const CommandResult two = ilc::test::runIlc("detect " + bag + " --odometry " + sim_ +
+                                              "/odometry_tum.txt --tf-frame odom -q --out " + out);
+  EXPECT_NE(two.status, 0);
+  EXPECT_NE(two.out.find("give one"), std::string::npos) << two.out;
+  const CommandResult topic =
+      ilc::test::runIlc("detect " + bag + " --odometry-topic /odom -q --out " + out);
+  EXPECT_NE(topic.status, 0);
+  // The message names the bag's odometry topics.
+  EXPECT_NE(topic.out.find("/odometry/noisy"), std::string::npos) << topic.out;
+  EXPECT_EQ(topic.out.find("detecting"), std::string::npos) << topic.out;
+  std::filesystem::remove_all(out);
 }
 
 }  // namespace
