@@ -454,7 +454,7 @@ void runDetect(DetectOptions o) {
     return;
   }
   std::cout << o.input << " (" << sensor << ", " << j["extractor"].get<std::string>() << " + "
-            << j["index"].get<std::string>() << "): " << scans << " scans, " << with_closure
+            << j["index"].get<std::string>() << "): " << scans << (scans == 1 ? " scan, " : " scans, ") << with_closure
             << " with a loop closure, " << closures.size() << " closures; median "
             << std::setprecision(3) << j["median_ms"].get<double>() << " ms per scan\n";
   if (!o.database.empty()) {
