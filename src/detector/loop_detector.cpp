@@ -151,6 +151,12 @@ struct LoopDetector::Index {
   std::unique_ptr<HbstIndex> bev;
   HbstQueryResult hbst_result;
   HbstQueryResult bev_result;
+  /// Bag of words: the vector of the scan being processed, made by retrieve() (which sets
+  /// query_bow_made) and added by addToIndex() when that scan becomes keyframe query_bow_id:
+  /// one transform per scan.
+  BowVector query_bow;
+  bool query_bow_made = false;
+  std::optional<uint64_t> query_bow_id;
 
   std::size_t images = 0;  // keyframes added
 
@@ -475,7 +481,13 @@ void LoopDetector::addToIndex(const StoredKeyframe& keyframe) {
   if (index_->hbst) {
     index_->hbst->add(keyframe.id, keyframe.descriptors);
   } else {
-    const ImageId id = index_->bow->add(keyframe.descriptors);
+    ImageId id = 0;
+    if (index_->query_bow_id == keyframe.id) {
+      index_->query_bow_id.reset();  // a retry after a failure transforms again
+      id = index_->bow->add(index_->query_bow);
+    } else {
+      id = index_->bow->add(keyframe.descriptors);
+    }
     if (id != keyframe.id) {
       throw std::logic_error("BoW image id " + std::to_string(id) + " for keyframe " +
                              std::to_string(keyframe.id));
@@ -888,7 +900,9 @@ std::vector<LoopCandidate> LoopDetector::retrieve(const Features& features, cons
       options.normalise_by_previous = true;
       options.previous_image_id = static_cast<int64_t>(index_->bow->size()) - 1;
     }
-    for (const BowQueryResult& r : index_->bow->query(features.descriptors, options)) {
+    index_->query_bow = vocabulary_->transform(features.descriptors);
+    index_->query_bow_made = true;
+    for (const BowQueryResult& r : index_->bow->query(index_->query_bow, options)) {
       LoopCandidate c;
       c.match_id = r.image;
       c.score = r.score;
@@ -1350,7 +1364,10 @@ DetectionResult LoopDetector::processWithCloud(Features features, BevFeatures be
 
   auto t = Clock::now();
   const uint64_t end = candidateEnd(stamp);
+  index_->query_bow_made = false;
+  index_->query_bow_id.reset();
   if (result.queried) result.candidates = retrieve(result.features, result.bev, end);
+  if (index_->query_bow_made) index_->query_bow_id = result.keyframe_id;
   result.timings.query_ms = msSince(t);
 
   t = Clock::now();

@@ -155,6 +155,65 @@ TEST(BowDatabase, RanksFiltersAndExcludesRecentImages) {
   EXPECT_EQ(db.query(q, options).size(), 4U);
 }
 
+/// Every image that shares a word with @p q, scored by l1Score, best first (ties: lower id).
+std::vector<BowQueryResult> bruteForce(const std::vector<BowVector>& images, const BowVector& q) {
+  std::vector<BowQueryResult> out;
+  for (std::size_t i = 0; i < images.size(); ++i) {
+    bool shared = false;
+    for (const BowEntry& a : q) {
+      for (const BowEntry& b : images[i]) shared = shared || a.word == b.word;
+    }
+    if (shared) {
+      const double s = l1Score(q, images[i]);
+      out.push_back({static_cast<ImageId>(i), s, s});
+    }
+  }
+  std::sort(out.begin(), out.end(), [](const BowQueryResult& a, const BowQueryResult& b) {
+    return a.score > b.score || (a.score == b.score && a.image < b.image);
+  });
+  return out;
+}
+
+TEST(BowDatabase, QueriesOfDatabasesOfEverySizeInOneThreadAgreeWithBruteForce) {
+  // query() keeps its per-image sums per thread and clears what it touched: a large database,
+  // then a small one, then a refused query, then the large one again must each give the
+  // exhaustive scores.
+  std::mt19937 rng(3);
+  const auto vocabulary = flatVocabulary(500);
+  BowDatabase large(vocabulary), small(vocabulary);
+  std::vector<BowVector> large_images, small_images;
+  for (int i = 0; i < 400; ++i) {
+    large_images.push_back(randomBow(rng, 500, 40));
+    large.add(large_images.back());
+  }
+  for (int i = 0; i < 7; ++i) {
+    small_images.push_back(randomBow(rng, 500, 40));
+    small.add(small_images.back());
+  }
+  const auto expectSame = [](const std::vector<BowQueryResult>& got,
+                             const std::vector<BowQueryResult>& want, const std::string& what) {
+    ASSERT_EQ(got.size(), want.size()) << what;
+    for (std::size_t i = 0; i < got.size(); ++i) {
+      EXPECT_EQ(got[i].image, want[i].image) << what << " rank " << i;
+      EXPECT_NEAR(got[i].score, want[i].score, 1e-9) << what << " rank " << i;
+    }
+  };
+  BowQueryOptions all;
+  all.max_results = 0;  // every image with a shared word
+  for (int round = 0; round < 3; ++round) {
+    const BowVector q = randomBow(rng, 500, 40);
+    const auto want_large = bruteForce(large_images, q);
+    ASSERT_GT(want_large.size(), 50U);  // the query touches many images
+    expectSame(large.query(q, all), want_large, "large, round " + std::to_string(round));
+    expectSame(small.query(q, all), bruteForce(small_images, q), "small");
+    BowQueryOptions bad;
+    bad.normalise_by_previous = true;
+    bad.previous_image_id = 7;  // not in the small database
+    EXPECT_THROW(small.query(q, bad), std::out_of_range);
+    expectSame(large.query(q, all), want_large, "large again");
+  }
+}
+
 TEST(BowDatabase, NormalisesByThePreviousScan) {
   BowDatabase db(flatVocabulary(10));
   const BowVector q = bowOf({{0, 1.0}, {1, 1.0}, {2, 1.0}, {3, 1.0}});
