@@ -670,6 +670,12 @@ if(CATKIN_ENABLE_TESTING)
     add_dependencies(test_${name} ilc_nodelet loop_closure_node pose_graph_node lio_sam_bridge)
     ilc_target_warnings(test_${name})
   endforeach()
+  # backend.test with the odometry of a robot base and the sensor's mounting in /tf_static.
+  add_rostest_gtest(test_backend_base_frame test/rostest/backend_base_frame.test
+    test/rostest/test_backend.cpp)
+  target_link_libraries(test_backend_base_frame ilc_rostest_support)
+  add_dependencies(test_backend_base_frame ilc_nodelet pose_graph_node)
+  ilc_target_warnings(test_backend_base_frame)
   # `ilc detect` gives the nodelet's keyframes and closures on one drive (issue 20).
   add_rostest_gtest(test_detect_matches_nodelet test/rostest/detect_matches_nodelet.test
     test/rostest/test_detect_matches_nodelet.cpp)

@@ -26,6 +26,10 @@ struct RevisitSpec {
   /// sqrt(m); yaw 5x in degrees, as `ilc simulate --odometry-noise`), accumulated over every
   /// scan of the drive, also the ones between the two bags.
   double odometry_noise = 0.0;
+  /// Non-empty: tf and odometry are of this robot base, as a robot publishes them: /tf odom ->
+  /// base_frame, /tf_static base_frame -> the sensor (mounting()), and the odometry's
+  /// child_frame_id is base_frame. The truth and SimulatedBag::odometry stay the sensor's poses.
+  std::string base_frame;
   /// Velodyne sensors: velodyne_pointcloud's organised layout (organize_cloud:=true, a row per
   /// firing and a column per beam) instead of its list of returns.
   bool organise_cloud = false;
@@ -50,6 +54,10 @@ struct RevisitBags {
 /// @brief Renders the scans of @p spec and writes @p dir/first.bag and @p dir/second.bag
 /// (lz4). Throws on failure.
 RevisitBags writeRevisitBags(const std::string& dir, const RevisitSpec& spec = {});
+
+/// @brief The sensor in the base frame when RevisitSpec::base_frame is set: 0.4 m forward, 1.6 m
+/// up, pitched down by 2 degrees and turned by 90 degrees (a sensor mounted sideways).
+Eigen::Isometry3d mounting();
 
 /// @brief Index (in @p poses) of the pose nearest to @p position.
 std::size_t nearestPose(const std::vector<Eigen::Isometry3d>& poses,

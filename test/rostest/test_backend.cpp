@@ -38,6 +38,8 @@ TEST(Backend, OdometryFromATopicIsCorrectedByTheClosures) {
   const ScopedTempDir tmp("backend");
   RevisitSpec spec;
   spec.odometry_noise = 0.05;  // 5x the simulator's default: drift the closures must undo
+  // backend_base_frame.test: tf and odometry of a robot base, the sensor on it by /tf_static.
+  ros::NodeHandle("~").param<std::string>("base_frame", spec.base_frame, "");
   const RevisitBags bags = writeRevisitBags(tmp.path(), spec);
   const std::size_t n1 = bags.first.stamps.size(), n2 = bags.second.stamps.size();
   std::vector<Eigen::Isometry3d> truth = bags.first.poses, odometry = bags.first.odometry;
@@ -73,7 +75,8 @@ TEST(Backend, OdometryFromATopicIsCorrectedByTheClosures) {
   const std::vector<Eigen::Isometry3d> uncorrected = poses(*odometry_paths.messages().back());
   ASSERT_EQ(optimised.size(), n1 + n2);
   ASSERT_EQ(uncorrected.size(), n1 + n2);
-  // The backend's nodes sit at the odometry of the topic, not at tf's exact poses.
+  // The backend's nodes sit at the odometry of the topic, not at tf's exact poses (with a base
+  // frame: the base's odometry times the mounting, 1.6 m above it).
   double worst = 0.0;
   for (std::size_t i = 0; i < uncorrected.size(); ++i) {
     worst = std::max(worst, (uncorrected[i].translation() - odometry[i].translation()).norm());
