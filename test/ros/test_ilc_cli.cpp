@@ -3,6 +3,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -187,6 +188,73 @@ TEST(IlcCli, MatchRecoversTheSdkPoseBetweenTwoOusterFrames) {
   EXPECT_NEAR(t[0], 1.0, 1e-3);  // hardly any rotation
   EXPECT_EQ(t[12], 0.0);
   EXPECT_EQ(t[15], 1.0);
+}
+
+/// The 4x4 row-major transform `ilc match --json` prints.
+Eigen::Isometry3d matchTransform(const nlohmann::json& j) {
+  const auto t = j["transform"].get<std::vector<double>>();
+  Eigen::Matrix4d m;
+  for (int r = 0; r < 4; ++r) {
+    for (int c = 0; c < 4; ++c) m(r, c) = t[static_cast<std::size_t>(4 * r + c)];
+  }
+  Eigen::Isometry3d out = Eigen::Isometry3d::Identity();
+  out.matrix() = m;
+  return out;
+}
+
+TEST(IlcCli, MatchOfEveryOrderedPairOfTheOusterFramesAgreesWithTheSdkPosesBothWays) {
+  ILC_SHARED_DATA_OR_SKIP(data);
+  // The three OS1-128 frames of one street, 0.25 m apart by the Ouster SDK's KITTI poses (each
+  // frame's os_sensor in frame 0): every ordered pair is a revisit, accepted within the
+  // package's closure tolerance (0.3 m, 2 degrees) of the SDK's relative pose, and (A, B) and
+  // (B, A) agree: the same decision, inverse transforms.
+  const std::string bag = data + "/ouster/os1_128_lb_3frames.bag";
+  std::ifstream f(data + "/ouster/os1_128_lb_3frames_poses_kitti.txt");
+  std::vector<Eigen::Isometry3d> sdk;
+  for (std::string line; std::getline(f, line);) {
+    std::istringstream v(line);
+    Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 4; ++c) v >> p.matrix()(r, c);
+    }
+    sdk.push_back(p);
+  }
+  ASSERT_EQ(sdk.size(), 3U);
+  Eigen::Isometry3d found[3][3];
+  double worst_m = 0.0, worst_deg = 0.0;
+  for (int a = 0; a < 3; ++a) {
+    for (int b = 0; b < 3; ++b) {
+      if (a == b) continue;
+      const Result run = ilc("match " + bag + " " + bag + " --index-a " + std::to_string(a) +
+                             " --index-b " + std::to_string(b) + " --json");
+      ASSERT_EQ(run.status, 0) << run.out;
+      const nlohmann::json j = lastJson(run);
+      ASSERT_TRUE(j["accepted"].get<bool>()) << a << " -> " << b << ": " << run.out;
+      found[a][b] = matchTransform(j);
+      const Eigen::Isometry3d truth =
+          sdk[static_cast<std::size_t>(a)].inverse() * sdk[static_cast<std::size_t>(b)];
+      const Eigen::Isometry3d error = truth.inverse() * found[a][b];
+      worst_m = std::max(worst_m, error.translation().norm());
+      worst_deg = std::max(worst_deg, Eigen::AngleAxisd(error.linear()).angle() * 180.0 / M_PI);
+    }
+  }
+  double asymmetry_m = 0.0, asymmetry_deg = 0.0;
+  for (int a = 0; a < 3; ++a) {
+    for (int b = a + 1; b < 3; ++b) {
+      const Eigen::Isometry3d loop = found[a][b] * found[b][a];
+      asymmetry_m = std::max(asymmetry_m, loop.translation().norm());
+      asymmetry_deg =
+          std::max(asymmetry_deg, Eigen::AngleAxisd(loop.linear()).angle() * 180.0 / M_PI);
+    }
+  }
+  std::printf(
+      "[ measured ] 6 of 6 ordered pairs accepted, worst %.3f m / %.2f deg from the SDK "
+      "poses; (A, B) against (B, A): %.3f m / %.2f deg\n",
+      worst_m, worst_deg, asymmetry_m, asymmetry_deg);
+  EXPECT_LT(worst_m, 0.3);
+  EXPECT_LT(worst_deg, 2.0);
+  EXPECT_LT(asymmetry_m, 0.3);
+  EXPECT_LT(asymmetry_deg, 2.0);
 }
 
 /// The poses of a TUM file (stamp x y z qx qy qz qw), in order.
