@@ -76,6 +76,11 @@ max_closure_distance: 6.0 # metres: closures longer than this (after retargeting
                           # (0 = off). Chosen on seed 1 by the trajectory error (off, 10, 8, 7, 6,
                           # 5 m: 0.150, 0.155, 0.132, 0.130, 0.128, 0.145 m); seeds 3 and 5 at 6 m:
                           # 0.138 (off: 0.146) and 0.167 m (0.169)
+odometry_check:           # a verified closure the poses contradict is refused: within a session,
+                          # its translation more than min_error + max_drift x the path between the
+                          # two keyframes from their relative pose by the poses (odometry, tf)
+  max_drift: 0.1          # fraction of the path (0 = off; the simulated odometry: at most 0.013)
+  min_error: 2.0          # metres always allowed
 min_score: 0.0            # retrieval score a candidate needs, 0..1
 verification: true        # false: the paper's pure retrieval (best candidate, unverified)
 

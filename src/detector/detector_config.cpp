@@ -46,6 +46,19 @@ std::vector<std::string> PlaceConfig::validate() const {
   return problems;
 }
 
+std::vector<std::string> OdometryCheckConfig::validate() const {
+  std::vector<std::string> problems;
+  if (!(max_drift >= 0.0) || !std::isfinite(max_drift)) {
+    problems.push_back(describeProblem("odometry_check.max_drift", formatDouble(max_drift),
+                                       "a fraction of the path, 0 (off) or more"));
+  }
+  if (!(min_error >= 0.0) || !std::isfinite(min_error)) {
+    problems.push_back(
+        describeProblem("odometry_check.min_error", formatDouble(min_error), "metres, 0 or more"));
+  }
+  return problems;
+}
+
 bool PlaceConfig::samePlace(uint32_t session_a, uint64_t id_a, const Eigen::Isometry3d* pose_a,
                             uint32_t session_b, uint64_t id_b,
                             const Eigen::Isometry3d* pose_b) const {
@@ -120,6 +133,7 @@ std::vector<std::string> LoopDetectorConfig::validate() const {
                         "0 (all) or more"));
   }
   for (const std::string& p : place.validate()) add(p);
+  for (const std::string& p : odometry_check.validate()) add(p);
   if (!(retarget_radius >= 0.0) || !std::isfinite(retarget_radius)) {
     add(describeProblem("retarget_radius", formatDouble(retarget_radius),
                         "metres, 0 (off) or more"));

@@ -1130,7 +1130,27 @@ bool LoopDetector::verifyCandidate(const Features& features, const std::vector<c
   return true;
 }
 
+std::string LoopDetector::odometryProblem(const LoopClosure& closure,
+                                          const std::optional<Eigen::Isometry3d>& pose) const {
+  const OdometryCheckConfig& oc = config_.odometry_check;
+  if (oc.max_drift <= 0.0 || !pose) return "";
+  const StoredKeyframe& match = keyframes_.at(closure.match_id);
+  // Poses compare within one session (its keyframes from session_start_ on).
+  if (!match.pose || match.id < session_start_ || match.session != session_) return "";
+  const double path = travelled_ - recent_.at(match.id - session_start_).travelled;
+  const Eigen::Vector3d by_poses = (match.pose->inverse() * *pose).translation();
+  const double error = (by_poses - closure.transform.translation()).norm();
+  if (error <= oc.allowed(path)) return "";
+  std::ostringstream why;
+  why.precision(3);
+  why << "the poses contradict the closure: " << error << " m from their relative pose after "
+      << path << " m of travel > odometry_check " << oc.min_error << " m + " << oc.max_drift
+      << " x the path";
+  return why.str();
+}
+
 void LoopDetector::verifyCandidates(const Features& features, const std::vector<cv::Point3f>& cloud,
+                                    const std::optional<Eigen::Isometry3d>& pose,
                                     DetectionResult& result, uint64_t end) {
   for (LoopCandidate& c : result.candidates) {
     c.closure_match_id = c.match_id;
@@ -1147,6 +1167,12 @@ void LoopDetector::verifyCandidates(const Features& features, const std::vector<
       continue;
     }
     if (verifyCandidate(features, cloud, result, c, lc)) {
+      const std::string contradiction = odometryProblem(lc, pose);
+      if (!contradiction.empty()) {
+        c.accepted = false;
+        c.reason = contradiction;
+        continue;
+      }
       retarget(lc, end);
       c.transform = lc.transform;
       c.closure_match_id = lc.match_id;
@@ -1371,7 +1397,7 @@ DetectionResult LoopDetector::processWithCloud(Features features, BevFeatures be
   result.timings.query_ms = msSince(t);
 
   t = Clock::now();
-  verifyCandidates(result.features, cloud, result, end);
+  verifyCandidates(result.features, cloud, pose, result, end);
   suppressTooSoon(result.loop_closures, stamp, result.closures_suppressed);
   for (LoopClosure& lc : result.loop_closures) {
     lc.query_stamp = stamp;

@@ -438,6 +438,10 @@ DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::str
       });
       in.read("retarget_radius", d.retarget_radius);
       in.read("max_closure_distance", d.max_closure_distance);
+      in.section("odometry_check", [&](Section& n) {
+        n.read("max_drift", d.odometry_check.max_drift);
+        n.read("min_error", d.odometry_check.min_error);
+      });
       in.read("min_score", d.min_score);
       in.read("verification", d.verification);
       in.section("matcher", [&](Section& n) {

@@ -249,14 +249,17 @@ class RetargetTest : public ClosureFlowTest {
     return c;
   }
 
-  /// The revisit's closures through a detector with @p config.
-  DetectionResult run(const LoopDetectorConfig& config) const {
+  /// The revisit's closures through a detector with @p config; the scan's pose as given with it
+  /// is @p reported (default: where it was seen from).
+  DetectionResult run(const LoopDetectorConfig& config,
+                      const std::optional<Eigen::Isometry3d>& reported = std::nullopt) const {
     LoopDetector detector(config);
     detector.process(seenFrom(place_, keyframePose(0)).view(), 0.0, keyframePose(0));
     for (int i = 1; i < 4; ++i) {
       detector.process(others_[static_cast<std::size_t>(i % 2)].view(), 0.1 * i, keyframePose(i));
     }
-    DetectionResult r = detector.process(seenFrom(place_, queryPose()).view(), 1.0, queryPose());
+    DetectionResult r = detector.process(seenFrom(place_, queryPose()).view(), 1.0,
+                                         reported ? *reported : queryPose());
     retargeted_ = detector.status().closures_retargeted;
     return r;
   }
@@ -366,6 +369,37 @@ TEST_F(RetargetTest, ClosuresLongerThanTheMaximumAreNotReturnedAfterRetargeting)
   gated.max_closure_distance = -1.0;
   ASSERT_EQ(gated.validate().size(), 1U);
   EXPECT_NE(gated.validate()[0].find("max_closure_distance"), std::string::npos);
+}
+
+TEST_F(RetargetTest, AClosureThePosesContradictIsRefused) {
+  // The scan is seen from 2 m of keyframe 0, but the pose it comes with says 30 m further on:
+  // after about 32 m of travel odometry_check allows 2 m + 0.1 x 32 m between the closure and
+  // the poses' relative pose, and the fit is 30 m from it.
+  const Eigen::Isometry3d reported = poseXYYaw(32.0, 0.3, 10.0);
+  LoopDetectorConfig checked = config(0.0, 0);
+  const DetectionResult r = run(checked, reported);
+  const LoopCandidate* refused = nullptr;
+  for (const LoopCandidate& c : r.candidates) {
+    if (c.match_id == 0) refused = &c;
+  }
+  ASSERT_NE(refused, nullptr);
+  EXPECT_GE(refused->inliers, checked.verifier.min_inliers);  // the fit itself verified
+  EXPECT_FALSE(refused->accepted);
+  EXPECT_NE(refused->reason.find("odometry_check"), std::string::npos) << refused->reason;
+  EXPECT_TRUE(r.loop_closures.empty()) << reasons(r);
+  // Off, or with room for the disagreement (2 m + 1.0 x 32 m), the same fit is returned.
+  checked.odometry_check.max_drift = 0.0;
+  EXPECT_EQ(run(checked, reported).loop_closures.size(), 1U);
+  checked.odometry_check.max_drift = 1.0;
+  EXPECT_EQ(run(checked, reported).loop_closures.size(), 1U);
+  // The true pose: no contradiction (RetargetTest's other cases run with the check on).
+  EXPECT_EQ(run(config(0.0, 0)).loop_closures.size(), 1U);
+  checked.odometry_check.max_drift = -0.1;
+  checked.odometry_check.min_error = -1.0;
+  const std::vector<std::string> problems = checked.validate();
+  ASSERT_EQ(problems.size(), 2U);
+  EXPECT_NE(problems[0].find("odometry_check.max_drift"), std::string::npos);
+  EXPECT_NE(problems[1].find("odometry_check.min_error"), std::string::npos);
 }
 
 TEST_F(ClosureFlowTest, OneClosurePerPlaceByPosesOrByIds) {

@@ -202,6 +202,16 @@ TEST(DetectorSettings, ThePackageFileGivesTheDocumentedDefaults) {
   EXPECT_EQ(s.detector.place.radius, defaults.place.radius);
   EXPECT_EQ(s.detector.place.keyframes, defaults.place.keyframes);
   EXPECT_EQ(s.detector.place.min_interval, defaults.place.min_interval);
+  EXPECT_EQ(s.detector.retarget_radius, defaults.retarget_radius);
+  EXPECT_EQ(s.detector.max_closure_distance, defaults.max_closure_distance);
+  EXPECT_EQ(s.detector.odometry_check.max_drift, defaults.odometry_check.max_drift);
+  EXPECT_EQ(s.detector.odometry_check.min_error, defaults.odometry_check.min_error);
+  const DetectorSettings odometry = detectorSettingsFromYaml(
+      YAML::Load("{odometry_check: {max_drift: 0.05, min_error: 1.5}}"), "test");
+  EXPECT_EQ(odometry.detector.odometry_check.max_drift, 0.05);
+  EXPECT_EQ(odometry.detector.odometry_check.min_error, 1.5);
+  EXPECT_NE(settingsError("{odometry_check: {drift: 0.1}}").find("odometry_check.drift"),
+            std::string::npos);
   const DetectorSettings flow =
       detectorSettingsFromYaml(YAML::Load("{closure_order: nearest, nearest_min_inlier_ratio: 0.5,"
                                           " place: {radius: 0, keyframes: 4, min_interval: 2}}"),

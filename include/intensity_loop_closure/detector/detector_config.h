@@ -139,6 +139,23 @@ struct PlaceConfig {
                  uint32_t session_b, uint64_t id_b, const Eigen::Isometry3d* pose_b) const;
 };
 
+/// @brief A verified closure the poses the scans come with contradict is refused. Within one
+/// session the relative pose of two keyframes by those poses (odometry, tf) is good to a
+/// fraction of the path between them; a closure whose translation is further from it than
+/// min_error + max_drift x path is a wrong fit (a near-identity fit of two places 76 m apart
+/// after 100 m of travel, on the simulated drive; the odometry there is off by at most 1.3 % of
+/// the path). Keyframes without a pose, or of another session, are not checked.
+struct OdometryCheckConfig {
+  double max_drift = 0.1;  ///< fraction of the path between the two keyframes (0: off)
+  double min_error = 2.0;  ///< metres always allowed (the closure's own error, short paths)
+
+  /// @brief Every problem, naming the parameter (odometry_check.*), its value and the allowed
+  /// values.
+  std::vector<std::string> validate() const;
+  /// @brief The disagreement allowed after @p path metres of travel.
+  double allowed(double path) const { return min_error + max_drift * path; }
+};
+
 /// @brief Everything that configures a detector.
 struct LoopDetectorConfig {
   ProjectionConfig projection;
@@ -189,6 +206,8 @@ struct LoopDetectorConfig {
   /// drives, yet the backend's trajectory error is lower without them
   /// (doc/configuration.md#retargeting).
   double max_closure_distance = 6.0;
+  /// Closures the poses contradict are refused.
+  OdometryCheckConfig odometry_check;
   /// Candidates need at least this retrieval score (HBST: fraction of query descriptors matched,
   /// BoW: L1 score, both 0..1).
   double min_score = 0.0;

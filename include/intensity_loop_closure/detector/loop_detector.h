@@ -380,7 +380,12 @@ class LoopDetector {
   void rememberPlaces(const std::vector<LoopClosure>& closures, double stamp);
   /// Verifies the candidates; accepted closures may be retargeted to keyframes below @p end.
   void verifyCandidates(const Features& features, const std::vector<cv::Point3f>& cloud,
-                        DetectionResult& result, uint64_t end);
+                        const std::optional<Eigen::Isometry3d>& pose, DetectionResult& result,
+                        uint64_t end);
+  /// Why a verified closure of the scan at @p pose contradicts the poses (odometry_check), or
+  /// "".
+  std::string odometryProblem(const LoopClosure& closure,
+                              const std::optional<Eigen::Isometry3d>& pose) const;
   bool verifyCandidate(const Features& features, const std::vector<cv::Point3f>& cloud,
                        const DetectionResult& result, LoopCandidate& c, LoopClosure& closure) const;
   struct PairFit;
