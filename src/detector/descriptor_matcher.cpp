@@ -28,19 +28,12 @@ struct Nearest {
   }
 };
 
-template <typename Distance>
-std::vector<std::pair<int, int>> matchWith(int rows_a, int rows_b, const Distance& distance,
+/// The pairs that pass the ratio test, the distance bound and the directions of @p config,
+/// from the nearest and second-nearest of each row of both sides.
+std::vector<std::pair<int, int>> matchWith(int rows_a, int rows_b,
+                                           const std::vector<Nearest>& forward,
+                                           const std::vector<Nearest>& backward,
                                            double max_distance, const MatcherConfig& config) {
-  std::vector<Nearest> forward(static_cast<std::size_t>(rows_a));
-  std::vector<Nearest> backward(static_cast<std::size_t>(rows_b));
-  for (int i = 0; i < rows_a; ++i) {
-    Nearest& f = forward[static_cast<std::size_t>(i)];
-    for (int j = 0; j < rows_b; ++j) {
-      const double d = distance(i, j);
-      f.offer(d, j);
-      backward[static_cast<std::size_t>(j)].offer(d, i);
-    }
-  }
   const auto passes = [&](const Nearest& n) {
     if (n.index < 0 || n.best > max_distance) return false;
     return !(config.ratio < 1.0 && std::isfinite(n.second) && n.best >= config.ratio * n.second);
@@ -68,6 +61,75 @@ std::vector<std::pair<int, int>> matchWith(int rows_a, int rows_b, const Distanc
     pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
   }
   return pairs;
+}
+
+/// The pairs for any distance (floats): the nearest of both sides, then the decisions above.
+template <typename Distance>
+std::vector<std::pair<int, int>> matchWith(int rows_a, int rows_b, const Distance& distance,
+                                           double max_distance, const MatcherConfig& config) {
+  std::vector<Nearest> forward(static_cast<std::size_t>(rows_a));
+  std::vector<Nearest> backward(static_cast<std::size_t>(rows_b));
+  for (int i = 0; i < rows_a; ++i) {
+    Nearest& f = forward[static_cast<std::size_t>(i)];
+    for (int j = 0; j < rows_b; ++j) {
+      const double d = distance(i, j);
+      f.offer(d, j);
+      backward[static_cast<std::size_t>(j)].offer(d, i);
+    }
+  }
+  return matchWith(rows_a, rows_b, forward, backward, max_distance, config);
+}
+
+/// Nearest and second-nearest of integer distances; kNone stands for no distance (infinity).
+struct NearestInt {
+  static constexpr uint16_t kNone = UINT16_MAX;
+  uint16_t best = kNone;
+  uint16_t second = kNone;
+  int index = -1;
+  void offer(uint16_t d, int i) {
+    if (d < second) {
+      if (d < best) {
+        second = best;
+        best = d;
+        index = i;
+      } else {
+        second = d;
+      }
+    }
+  }
+  /// Nearest's view: the same decisions on doubles.
+  Nearest asNearest() const {
+    Nearest n;
+    n.index = index;
+    if (index >= 0) n.best = best;
+    if (second != kNone) n.second = second;
+    return n;
+  }
+};
+
+/// matchWith() for a table of Hamming distances (rows_a x rows_b, row-major, each below kNone):
+/// the same pairs, from integer comparisons and one pass over the table.
+std::vector<std::pair<int, int>> matchTable(const std::vector<uint16_t>& table, int rows_a,
+                                            int rows_b, double max_distance,
+                                            const MatcherConfig& config) {
+  const auto nb = static_cast<std::size_t>(rows_b);
+  std::vector<NearestInt> backward(nb);
+  std::vector<Nearest> forward(static_cast<std::size_t>(rows_a));
+  const uint16_t* row = table.data();
+  for (int i = 0; i < rows_a; ++i, row += nb) {
+    NearestInt f;
+    NearestInt* back = backward.data();
+    for (std::size_t j = 0; j < nb; ++j) {
+      const uint16_t d = row[j];
+      f.offer(d, static_cast<int>(j));
+      back[j].offer(d, i);
+    }
+    forward[static_cast<std::size_t>(i)] = f.asNearest();
+  }
+  std::vector<Nearest> back(nb);
+  for (std::size_t j = 0; j < nb; ++j) back[j] = backward[j].asNearest();
+  // The decisions of matchWith() on the nearest of both sides.
+  return matchWith(rows_a, rows_b, forward, back, max_distance, config);
 }
 
 /// Every Hamming distance between the rows of @p a and @p b (a.rows x b.rows, row-major), in one
@@ -111,13 +173,7 @@ std::vector<std::pair<int, int>> matchDescriptors(const cv::Mat& query, const cv
     if (bytes > 8000) throw std::invalid_argument("matchDescriptors: descriptors over 8000 bytes");
     std::vector<uint16_t> table;
     hammingTable(a, b, table);
-    const auto rows_b = static_cast<std::size_t>(b.rows);
-    return matchWith(
-        a.rows, b.rows,
-        [&](int i, int j) {
-          return double(table[static_cast<std::size_t>(i) * rows_b + static_cast<std::size_t>(j)]);
-        },
-        max_d, config);
+    return matchTable(table, a.rows, b.rows, max_d, config);
   }
   if (a.type() != CV_32FC1) throw std::invalid_argument("matchDescriptors: unsupported type");
   const auto dims = static_cast<std::size_t>(a.cols);

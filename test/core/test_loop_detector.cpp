@@ -26,6 +26,8 @@
 #include <fstream>
 #include <map>
 #include <memory>
+#include <random>
+#include <set>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -688,6 +690,105 @@ TEST(LoopDetectorMatcher, PairsNearestNeighboursWithinTheDistanceThatPassTheRati
 
 /// The Hamming threshold follows the descriptor's length: max_hamming is per 256 bits, so
 /// 512-bit descriptors (BRISK) may differ in twice as many bits.
+/// The matcher's rules written out plainly: every distance, nearest and second nearest of each
+/// row of both sides, the ratio test, the bound and the directions.
+std::vector<std::pair<int, int>> referenceMatches(const cv::Mat& a, const cv::Mat& b,
+                                                  const MatcherConfig& c) {
+  const double max_d = c.max_hamming * 8.0 * a.cols / 256.0;
+  const auto distance = [&](int i, int j) {
+    int d = 0;
+    for (int k = 0; k < a.cols; ++k)
+      d += __builtin_popcount(a.at<uint8_t>(i, k) ^ b.at<uint8_t>(j, k));
+    return double(d);
+  };
+  struct Best {
+    double best = 1e300, second = 1e300;
+    int index = -1;
+  };
+  std::vector<Best> fw(static_cast<std::size_t>(a.rows)), bw(static_cast<std::size_t>(b.rows));
+  for (int i = 0; i < a.rows; ++i) {
+    for (int j = 0; j < b.rows; ++j) {
+      const double d = distance(i, j);
+      for (auto [n, k] : {std::make_pair(&fw[static_cast<std::size_t>(i)], j),
+                          std::make_pair(&bw[static_cast<std::size_t>(j)], i)}) {
+        if (d < n->best) {
+          n->second = n->best;
+          n->best = d;
+          n->index = k;
+        } else if (d < n->second) {
+          n->second = d;
+        }
+      }
+    }
+  }
+  const auto passes = [&](const Best& n) {
+    return n.index >= 0 && n.best <= max_d &&
+           !(c.ratio < 1.0 && n.second < 1e300 && n.best >= c.ratio * n.second);
+  };
+  std::set<std::pair<int, int>> out;
+  for (int i = 0; i < a.rows; ++i) {
+    const Best& f = fw[static_cast<std::size_t>(i)];
+    if (!passes(f)) continue;
+    const Best& r = bw[static_cast<std::size_t>(f.index)];
+    const bool both = c.directions == MatchDirections::kBoth;
+    if ((c.mutual || both) && r.index != i) continue;
+    if (both && !passes(r)) continue;
+    out.emplace(i, f.index);
+  }
+  if (c.directions == MatchDirections::kEither) {
+    for (int j = 0; j < b.rows; ++j) {
+      const Best& r = bw[static_cast<std::size_t>(j)];
+      if (!passes(r)) continue;
+      if (c.mutual && fw[static_cast<std::size_t>(r.index)].index != j) continue;
+      out.emplace(r.index, j);
+    }
+  }
+  return {out.begin(), out.end()};
+}
+
+TEST(LoopDetectorMatcher, GivesThePairsOfThePlainRulesForEveryDirectionAndLength) {
+  // Descriptors in clusters of near copies (ties and near ties of distances, as repeated
+  // structures give), 32 and 64 bytes, every direction, with and without the mutual check and
+  // the ratio test.
+  std::mt19937 rng(11);
+  std::uniform_int_distribution<int> byte(0, 255), flip(0, 255);
+  for (const int bytes : {32, 64}) {
+    const auto make = [&](int rows, const cv::Mat& centres) {
+      cv::Mat m(rows, bytes, CV_8UC1);
+      for (int i = 0; i < rows; ++i) {
+        centres.row(i % centres.rows).copyTo(m.row(i));
+        for (int k = 0; k < bytes; ++k) {
+          if (flip(rng) < 24) m.at<uint8_t>(i, k) ^= static_cast<uint8_t>(1 << (byte(rng) % 8));
+        }
+      }
+      return m;
+    };
+    cv::Mat centres(40, bytes, CV_8UC1);
+    for (int i = 0; i < centres.rows; ++i) {
+      for (int k = 0; k < bytes; ++k) centres.at<uint8_t>(i, k) = static_cast<uint8_t>(byte(rng));
+    }
+    const cv::Mat a = make(150, centres), b = make(170, centres);
+    std::size_t checked = 0;
+    for (const MatchDirections directions :
+         {MatchDirections::kQuery, MatchDirections::kEither, MatchDirections::kBoth}) {
+      for (const bool mutual : {false, true}) {
+        for (const double ratio : {1.0, 0.95, 0.8}) {
+          MatcherConfig c;
+          c.directions = directions;
+          c.mutual = mutual;
+          c.ratio = ratio;
+          const auto got = matchDescriptors(a, b, c);
+          const auto want = referenceMatches(a, b, c);
+          EXPECT_EQ(got, want) << bytes << " bytes, directions " << static_cast<int>(directions)
+                               << ", mutual " << mutual << ", ratio " << ratio;
+          checked += want.size();
+        }
+      }
+    }
+    EXPECT_GT(checked, 500U);  // the cases found pairs to compare
+  }
+}
+
 TEST(LoopDetectorMatcher, TheHammingThresholdIsPer256Bits) {
   cv::Mat a = cv::Mat::zeros(2, 64, CV_8UC1);
   cv::Mat b = cv::Mat::zeros(2, 64, CV_8UC1);
