@@ -194,6 +194,9 @@ TEST_F(KeyframePolicyTest, AClosureOfANonKeyframeScanIsHandedOnToTheLastKeyframe
   LoopDetectorConfig config = kittiConfig();
   config.exclusion_window = 1;
   config.keyframe.min_distance = 40.0;
+  // The made-up odometry puts the revisit 125 m from the place it sees after 125 m of travel:
+  // odometry_check would rightly refuse that closure (its own test: test_closure_flow).
+  config.odometry_check.max_drift = 0.0;
   LoopDetector detector(config);
   DetectionResult r;
   for (std::size_t i = 0; i < rv.scans.size(); ++i) {
