@@ -151,11 +151,9 @@ struct LoopDetector::Index {
   std::unique_ptr<HbstIndex> bev;
   HbstQueryResult hbst_result;
   HbstQueryResult bev_result;
-  /// Bag of words: the vector of the scan being processed, made by retrieve() (which sets
-  /// query_bow_made) and added by addToIndex() when that scan becomes keyframe query_bow_id:
-  /// one transform per scan.
+  /// Bag of words: the vector of the scan being processed, made by retrieve() and added by
+  /// addToIndex() when that scan becomes keyframe query_bow_id: one transform per scan.
   BowVector query_bow;
-  bool query_bow_made = false;
   std::optional<uint64_t> query_bow_id;
 
   std::size_t images = 0;  // keyframes added
@@ -876,7 +874,7 @@ void LoopDetector::keep(StoredKeyframe stored, double stamp) {
 }
 
 std::vector<LoopCandidate> LoopDetector::retrieve(const Features& features, const BevFeatures& bev,
-                                                  uint64_t end) {
+                                                  uint64_t end, uint64_t keyframe_id) {
   std::vector<LoopCandidate> candidates;
   if (end == 0) return candidates;
   const auto k = static_cast<std::size_t>(config_.top_k);
@@ -901,7 +899,7 @@ std::vector<LoopCandidate> LoopDetector::retrieve(const Features& features, cons
       options.previous_image_id = static_cast<int64_t>(index_->bow->size()) - 1;
     }
     index_->query_bow = vocabulary_->transform(features.descriptors);
-    index_->query_bow_made = true;
+    index_->query_bow_id = keyframe_id;
     for (const BowQueryResult& r : index_->bow->query(index_->query_bow, options)) {
       LoopCandidate c;
       c.match_id = r.image;
@@ -1390,10 +1388,10 @@ DetectionResult LoopDetector::processWithCloud(Features features, BevFeatures be
 
   auto t = Clock::now();
   const uint64_t end = candidateEnd(stamp);
-  index_->query_bow_made = false;
   index_->query_bow_id.reset();
-  if (result.queried) result.candidates = retrieve(result.features, result.bev, end);
-  if (index_->query_bow_made) index_->query_bow_id = result.keyframe_id;
+  if (result.queried) {
+    result.candidates = retrieve(result.features, result.bev, end, result.keyframe_id);
+  }
   result.timings.query_ms = msSince(t);
 
   t = Clock::now();

@@ -12,27 +12,13 @@
 #include <tf2_msgs/TFMessage.h>
 
 #include "intensity_loop_closure/ros/loop_closure_messages.h"
+#include "rosbag_util.h"
 
 namespace ilc {
 namespace {
 
-void openBag(rosbag::Bag& bag, const std::string& path) {
-  try {
-    bag.open(path, rosbag::bagmode::Read);
-  } catch (const rosbag::BagException& e) {
-    throw std::runtime_error("cannot open bag '" + path + "': " + e.what());
-  }
-}
-
-/// Topics of @p bag whose messages are of @p datatype.
-std::set<std::string> topicsOfType(rosbag::Bag& bag, const std::string& datatype) {
-  rosbag::View all(bag);
-  std::set<std::string> topics;
-  for (const rosbag::ConnectionInfo* c : all.getConnections()) {
-    if (c->datatype == datatype) topics.insert(c->topic);
-  }
-  return topics;
-}
+using rosbag_util::openBag;
+using rosbag_util::topicsOfType;
 
 /// Whether @p name carries tf2_msgs/TFMessage (or the older tf/tfMessage of the same
 /// definition).

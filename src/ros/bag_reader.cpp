@@ -9,24 +9,15 @@
 #include <sensor_msgs/PointCloud2.h>
 
 #include "intensity_loop_closure/ros/pointcloud2_conversion.h"
+#include "rosbag_util.h"
 
 namespace ilc {
 namespace {
 
-void openBag(rosbag::Bag& bag, const std::string& path) {
-  try {
-    bag.open(path, rosbag::bagmode::Read);
-  } catch (const rosbag::BagException& e) {
-    throw std::runtime_error("cannot open bag '" + path + "': " + e.what());
-  }
-}
+using rosbag_util::openBag;
 
 std::vector<std::string> cloudTopics(rosbag::Bag& bag) {
-  rosbag::View view(bag);
-  std::set<std::string> topics;
-  for (const rosbag::ConnectionInfo* c : view.getConnections()) {
-    if (c->datatype == "sensor_msgs/PointCloud2") topics.insert(c->topic);
-  }
+  const std::set<std::string> topics = rosbag_util::topicsOfType(bag, "sensor_msgs/PointCloud2");
   return {topics.begin(), topics.end()};
 }
 

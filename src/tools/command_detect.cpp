@@ -129,7 +129,7 @@ class ScanPoses {
           "--odometry, --odometry-topic and --tf-frame are three sources of the scans' poses: "
           "give one");
     }
-    if ((!o.odometry_topic.empty() || !o.tf_frame.empty()) && !endsWith(o.input, ".bag")) {
+    if ((!o.odometry_topic.empty() || !o.tf_frame.empty()) && !isBagPath(o.input)) {
       throw std::invalid_argument(
           std::string(o.tf_frame.empty() ? "--odometry-topic" : "--tf-frame") +
           " reads the poses from the bag, and '" + o.input +
@@ -235,11 +235,6 @@ class ScanPoses {
       }
     }
     return pose;
-  }
-
-  static bool endsWith(const std::string& s, const std::string& suffix) {
-    return s.size() >= suffix.size() &&
-           s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
   }
 
   const DetectOptions& o_;
@@ -454,9 +449,10 @@ void runDetect(DetectOptions o) {
     return;
   }
   std::cout << o.input << " (" << sensor << ", " << j["extractor"].get<std::string>() << " + "
-            << j["index"].get<std::string>() << "): " << scans << (scans == 1 ? " scan, " : " scans, ") << with_closure
-            << " with a loop closure, " << closures.size() << " closures; median "
-            << std::setprecision(3) << j["median_ms"].get<double>() << " ms per scan\n";
+            << j["index"].get<std::string>() << "): " << scans
+            << (scans == 1 ? " scan, " : " scans, ") << with_closure << " with a loop closure, "
+            << closures.size() << " closures; median " << std::setprecision(3)
+            << j["median_ms"].get<double>() << " ms per scan\n";
   if (!o.database.empty()) {
     std::cout << "database " << o.database << ", session " << status.session << ": " << persisted
               << " of the " << kept << " keyframes of this run written";

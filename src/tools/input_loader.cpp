@@ -221,5 +221,7 @@ void Progress::finish() {
   if (terminal_) std::fprintf(stderr, "\n");
 }
 
+bool isBagPath(const std::string& path) { return endsWith(path, ".bag"); }
+
 }  // namespace tools
 }  // namespace ilc

@@ -64,6 +64,9 @@ void forEachScan(const std::string& path, const std::string& topic, const Sensor
 /// reading no message).
 std::size_t countScans(const std::string& path, const std::string& topic);
 
+/// @brief Whether @p path is read as a ROS bag (its name ends in ".bag").
+bool isBagPath(const std::string& path);
+
 /// @brief Prints "label: x %, detail, elapsed, about N s left" on stderr: on a terminal one line
 /// rewritten at most four times a second, into a file or pipe one line every 10 s; and the
 /// final line when finished.

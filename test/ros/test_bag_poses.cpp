@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "ilc_program.h"
+#include "intensity_loop_closure/eval/closure_evaluation.h"
 #include "intensity_loop_closure/eval/ground_truth.h"
 #include "intensity_loop_closure/ros/bag_poses.h"
 #include "intensity_loop_closure/ros/bag_writer.h"
@@ -56,11 +57,11 @@ Eigen::Isometry3d interpolatedBase(double t) {
 }
 
 double metresApart(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
-  return (a.inverse() * b).translation().norm();
+  return closurePoseError(a, b).translation_m;
 }
 
 double degreesApart(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
-  return Eigen::AngleAxisd((a.inverse() * b).linear()).angle() * 180.0 / M_PI;
+  return closurePoseError(a, b).rotation_deg;
 }
 
 class BagPoses : public ::testing::Test {

@@ -19,8 +19,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include "closures_csv.h"
 #include "command.h"
 #include "ilc_program.h"
+#include "intensity_loop_closure/eval/closure_evaluation.h"
 #include "intensity_loop_closure/eval/ground_truth.h"
 #include "intensity_loop_closure/eval/trajectory_error.h"
 
@@ -252,46 +254,8 @@ TEST_F(DetectCli, AFullDiskDoesNotSwitchLoopClosureOff) {
   for (const auto& dir : {db, out, out2}) std::filesystem::remove_all(dir);
 }
 
-/// One row of closures.csv: ids, inliers and the transform.
-struct CsvClosure {
-  uint64_t query_id = 0, match_id = 0;
-  double query_stamp = 0.0, match_stamp = 0.0;
-  int inliers = 0;
-  Eigen::Isometry3d transform = Eigen::Isometry3d::Identity();
-};
-
-std::vector<CsvClosure> readClosures(const std::string& path) {
-  std::ifstream f(path);
-  std::vector<CsvClosure> out;
-  std::string line;
-  std::getline(f, line);  // header
-  while (std::getline(f, line)) {
-    std::vector<double> v;
-    std::istringstream fields(line);
-    std::string cell;
-    while (std::getline(fields, cell, ',')) v.push_back(std::stod(cell));
-    if (v.size() < 17) {
-      ADD_FAILURE() << "short row in " << path << ": " << line;
-      continue;
-    }
-    CsvClosure c;
-    c.query_id = static_cast<uint64_t>(v[0]);
-    c.query_stamp = v[1];
-    c.match_id = static_cast<uint64_t>(v[3]);
-    c.match_stamp = v[4];
-    c.inliers = static_cast<int>(v[8]);
-    c.transform.translation() = Eigen::Vector3d(v[10], v[11], v[12]);
-    c.transform.linear() = Eigen::Quaterniond(v[16], v[13], v[14], v[15]).toRotationMatrix();
-    out.push_back(c);
-  }
-  return out;
-}
-
-/// Metres and degrees between two poses.
-std::pair<double, double> poseDifference(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
-  const Eigen::Isometry3d d = a.inverse() * b;
-  return {d.translation().norm(), Eigen::AngleAxisd(d.linear()).angle() * 180.0 / M_PI};
-}
+using ilc::test::CsvClosure;
+using ilc::test::readClosuresCsv;
 
 TEST_F(DetectCli, TheBagsOdometryTopicGivesTheRunOfItsTumFile) {
   // The simulated bag carries the noisy odometry of odometry_tum.txt also as nav_msgs/Odometry
@@ -307,8 +271,8 @@ TEST_F(DetectCli, TheBagsOdometryTopicGivesTheRunOfItsTumFile) {
       << j["poses"];
   EXPECT_EQ(j["poses"]["scans_with_pose"], 589);
   EXPECT_EQ(j["keyframes_without_pose"], 0);
-  const std::vector<CsvClosure> topic = readClosures(out + "/closures.csv");
-  const std::vector<CsvClosure> file = readClosures(memory_ + "/closures.csv");
+  const std::vector<CsvClosure> topic = readClosuresCsv(out + "/closures.csv");
+  const std::vector<CsvClosure> file = readClosuresCsv(memory_ + "/closures.csv");
   ASSERT_EQ(topic.size(), file.size());
   ASSERT_GT(file.size(), 0U);
   double worst_m = 0.0, worst_deg = 0.0;
@@ -316,9 +280,9 @@ TEST_F(DetectCli, TheBagsOdometryTopicGivesTheRunOfItsTumFile) {
     EXPECT_EQ(topic[i].query_id, file[i].query_id) << "closure " << i;
     EXPECT_EQ(topic[i].match_id, file[i].match_id) << "closure " << i;
     EXPECT_EQ(topic[i].inliers, file[i].inliers) << "closure " << i;
-    const auto [m, deg] = poseDifference(topic[i].transform, file[i].transform);
-    worst_m = std::max(worst_m, m);
-    worst_deg = std::max(worst_deg, deg);
+    const ilc::ClosurePoseError e = ilc::closurePoseError(topic[i].transform, file[i].transform);
+    worst_m = std::max(worst_m, e.translation_m);
+    worst_deg = std::max(worst_deg, e.rotation_deg);
   }
   std::printf(
       "[ measured ] %zu closures by the odometry topic, as by the TUM file; transforms "
@@ -353,22 +317,22 @@ TEST_F(DetectCli, TheBagsTfGivesEveryKeyframeItsTruePose) {
   for (const ilc::StampedPose& k : keyframes) {
     const auto t = ilc::associatePose(truth, k.stamp, 1e-4, counts);
     ASSERT_TRUE(t) << "no ground truth at " << k.stamp;
-    worst = std::max(worst, poseDifference(*t, k.pose).first);
+    worst = std::max(worst, ilc::closurePoseError(k.pose, *t).translation_m);
   }
   EXPECT_EQ(counts.exact, keyframes.size());
   EXPECT_LT(worst, 1e-5);  // the TUM files' 6 decimals
   // Every closure against the true relative pose of its keyframes: none wrong by the trust
   // issue's 2 m / 10 degrees.
-  const std::vector<CsvClosure> closures = readClosures(out + "/closures.csv");
+  const std::vector<CsvClosure> closures = readClosuresCsv(out + "/closures.csv");
   ASSERT_GT(closures.size(), 0U);
   double worst_m = 0.0, worst_deg = 0.0;
   for (const CsvClosure& c : closures) {
     const auto q = ilc::associatePose(truth, c.query_stamp, 1e-4, counts);
     const auto m = ilc::associatePose(truth, c.match_stamp, 1e-4, counts);
     ASSERT_TRUE(q && m) << "closure " << c.query_id << " -> " << c.match_id;
-    const auto [dm, ddeg] = poseDifference(m->inverse() * *q, c.transform);
-    worst_m = std::max(worst_m, dm);
-    worst_deg = std::max(worst_deg, ddeg);
+    const ilc::ClosurePoseError e = ilc::closurePoseError(c.transform, m->inverse() * *q);
+    worst_m = std::max(worst_m, e.translation_m);
+    worst_deg = std::max(worst_deg, e.rotation_deg);
   }
   std::printf(
       "[ measured ] poses from tf: %zu keyframes at their true poses (%.1g m), %zu "

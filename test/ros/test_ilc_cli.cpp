@@ -20,6 +20,7 @@
 #include "command.h"
 #include "ilc_program.h"
 #include "intensity_loop_closure/detector/loop_detector.h"
+#include "intensity_loop_closure/eval/closure_evaluation.h"
 #include "test_data.h"
 
 namespace {
@@ -233,18 +234,18 @@ TEST(IlcCli, MatchOfEveryOrderedPairOfTheOusterFramesAgreesWithTheSdkPosesBothWa
       found[a][b] = matchTransform(j);
       const Eigen::Isometry3d truth =
           sdk[static_cast<std::size_t>(a)].inverse() * sdk[static_cast<std::size_t>(b)];
-      const Eigen::Isometry3d error = truth.inverse() * found[a][b];
-      worst_m = std::max(worst_m, error.translation().norm());
-      worst_deg = std::max(worst_deg, Eigen::AngleAxisd(error.linear()).angle() * 180.0 / M_PI);
+      const ilc::ClosurePoseError e = ilc::closurePoseError(found[a][b], truth);
+      worst_m = std::max(worst_m, e.translation_m);
+      worst_deg = std::max(worst_deg, e.rotation_deg);
     }
   }
   double asymmetry_m = 0.0, asymmetry_deg = 0.0;
   for (int a = 0; a < 3; ++a) {
     for (int b = a + 1; b < 3; ++b) {
-      const Eigen::Isometry3d loop = found[a][b] * found[b][a];
-      asymmetry_m = std::max(asymmetry_m, loop.translation().norm());
-      asymmetry_deg =
-          std::max(asymmetry_deg, Eigen::AngleAxisd(loop.linear()).angle() * 180.0 / M_PI);
+      const ilc::ClosurePoseError e =
+          ilc::closurePoseError(found[a][b] * found[b][a], Eigen::Isometry3d::Identity());
+      asymmetry_m = std::max(asymmetry_m, e.translation_m);
+      asymmetry_deg = std::max(asymmetry_deg, e.rotation_deg);
     }
   }
   std::printf(

@@ -7,10 +7,9 @@
 // depends on timing, does not change a point.)
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -18,7 +17,11 @@
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 
+#include "closures_csv.h"
 #include "intensity_loop_closure/LoopClosureArray.h"
+#include "intensity_loop_closure/eval/closure_evaluation.h"
+#include "intensity_loop_closure/eval/ground_truth.h"
+#include "intensity_loop_closure/ros/loop_closure_messages.h"
 #include "revisit_bags.h"
 #include "rostest_support.h"
 
@@ -36,47 +39,6 @@ void mergeBags(const std::vector<std::string>& inputs, const std::string& output
     }
   }
   out.close();
-}
-
-/// What both report of one closure.
-struct Closure {
-  uint64_t query_id = 0, match_id = 0;
-  unsigned inliers = 0;
-  Eigen::Vector3d t = Eigen::Vector3d::Zero();
-  Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
-};
-
-std::vector<Closure> readCsv(const std::string& path) {
-  std::ifstream f(path);
-  std::vector<Closure> out;
-  std::string line;
-  std::getline(f, line);  // header
-  while (std::getline(f, line)) {
-    std::vector<double> v;
-    std::istringstream cells(line);
-    std::string cell;
-    while (std::getline(cells, cell, ',')) v.push_back(std::stod(cell));
-    if (v.size() < 17) continue;
-    Closure c;
-    c.query_id = static_cast<uint64_t>(v[0]);
-    c.match_id = static_cast<uint64_t>(v[3]);
-    c.inliers = static_cast<unsigned>(v[8]);
-    c.t = Eigen::Vector3d(v[10], v[11], v[12]);
-    c.q = Eigen::Quaterniond(v[16], v[13], v[14], v[15]);
-    out.push_back(c);
-  }
-  return out;
-}
-
-std::vector<double> keyframeStamps(const std::string& tum) {
-  std::ifstream f(tum);
-  std::vector<double> out;
-  std::string line;
-  while (std::getline(f, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    out.push_back(std::stod(line));
-  }
-  return out;
 }
 
 TEST(DetectMatchesNodelet, TheSameKeyframesAndClosuresOnOneDrive) {
@@ -102,30 +64,28 @@ TEST(DetectMatchesNodelet, TheSameKeyframesAndClosuresOnOneDrive) {
                                     " --tf-frame odom --exclusion-window 20 -q --out " + out,
                                 &log);
   ASSERT_EQ(status, 0) << log;
-  const std::vector<Closure> offline = readCsv(out + "/closures.csv");
+  const std::vector<CsvClosure> offline = readClosuresCsv(out + "/closures.csv");
 
   std::vector<double> nodelet_keyframes;
-  std::vector<Closure> online;
+  std::vector<CsvClosure> online;
   for (const auto& m : r) {
     if (m->inserted) nodelet_keyframes.push_back(m->header.stamp.toSec());
     for (const auto& c : m->closures) {
-      Closure x;
+      CsvClosure x;
       x.query_id = c.query_id;
       x.match_id = c.match_id;
-      x.inliers = c.inliers;
-      x.t = Eigen::Vector3d(c.transform.translation.x, c.transform.translation.y,
-                            c.transform.translation.z);
-      x.q = Eigen::Quaterniond(c.transform.rotation.w, c.transform.rotation.x,
-                               c.transform.rotation.y, c.transform.rotation.z);
+      x.inliers = static_cast<int>(c.inliers);
+      x.transform = fromTransformMsg(c.transform);
       online.push_back(x);
     }
   }
   // Keyframes: the same scans (the nodelet's stamps are the clouds', the offline keyframes' the
   // start of their sweep, which is the cloud's stamp for these clouds).
-  const std::vector<double> offline_keyframes = keyframeStamps(out + "/keyframes_tum.txt");
+  const std::vector<StampedPose> offline_keyframes =
+      readGroundTruth(out + "/keyframes_tum.txt", PoseFormat::kTum);
   ASSERT_EQ(offline_keyframes.size(), nodelet_keyframes.size());
   for (std::size_t i = 0; i < offline_keyframes.size(); ++i) {
-    EXPECT_NEAR(offline_keyframes[i], nodelet_keyframes[i], 1e-6) << "keyframe " << i;
+    EXPECT_NEAR(offline_keyframes[i].stamp, nodelet_keyframes[i], 1e-6) << "keyframe " << i;
   }
   // Closures: a test of equality needs some.
   ASSERT_GE(online.size(), 3U);
@@ -135,8 +95,9 @@ TEST(DetectMatchesNodelet, TheSameKeyframesAndClosuresOnOneDrive) {
     EXPECT_EQ(offline[i].query_id, online[i].query_id) << "closure " << i;
     EXPECT_EQ(offline[i].match_id, online[i].match_id) << "closure " << i;
     EXPECT_EQ(offline[i].inliers, online[i].inliers) << "closure " << i;
-    worst_m = std::max(worst_m, (offline[i].t - online[i].t).norm());
-    worst_deg = std::max(worst_deg, offline[i].q.angularDistance(online[i].q) * 180.0 / M_PI);
+    const ClosurePoseError e = closurePoseError(offline[i].transform, online[i].transform);
+    worst_m = std::max(worst_m, e.translation_m);
+    worst_deg = std::max(worst_deg, e.rotation_deg);
   }
   std::printf(
       "ilc detect and the nodelet: %zu keyframes of %zu scans, %zu closures, transforms apart "

@@ -354,8 +354,10 @@ class LoopDetector {
   /// indexes the keyframes stored after the snapshot.
   void loadIndex(LoadedIndex loaded);
   void addToIndex(const StoredKeyframe& keyframe);
+  /// The candidates among keyframes below @p end; with bag of words, the scan's vector is kept
+  /// for addToIndex() should it become keyframe @p keyframe_id.
   std::vector<LoopCandidate> retrieve(const Features& features, const BevFeatures& bev,
-                                      uint64_t end);
+                                      uint64_t end, uint64_t keyframe_id);
   /// Whether the keyframe policy keeps a scan at @p stamp with @p pose.
   bool isKeyframe(double stamp, const std::optional<Eigen::Isometry3d>& pose) const;
   /// One past the last keyframe id the current scan may retrieve (the exclusion window).
