@@ -112,11 +112,11 @@ verifier:                 # RANSAC on 3D-3D pairs (the keypoints' 3D points)
   # Covariance of an accepted closure: covariance_scale x the fit's, plus these floors (the fit
   # alone is about 35x too confident); a consistent covariance gives NEES 6 (`ilc evaluate`).
   covariance_scale: 1.0
-  min_translation_sd: 0.035  # metres, on x, y and z
-  min_rotation_sd: 0.2       # degrees, on roll, pitch and yaw
-  translation_sd_per_m: 0.015  # the floors grow per metre between the two sensors (the error of a
-  rotation_sd_per_m: 0.03      # fit grows with the change of viewpoint: median 0.04 m at < 1 m,
-                               # 0.13 m at 4 m on the simulated drive)
+  min_translation_sd: 0.025  # metres, on x, y and z
+  min_rotation_sd: 0.14      # degrees, on roll, pitch and yaw
+  translation_sd_per_m: 0.01  # the floors grow per metre between the two sensors (the error of a
+  rotation_sd_per_m: 0.02     # fit grows with the change of viewpoint: median 0.04 m at < 1 m,
+                              # 0.13 m at 4 m on the simulated drive)
   min_sample_spread: 0.5  # metres, sides of a minimal sample's triangle
   refine_iterations: 3
   seed: 42
@@ -139,6 +139,10 @@ bev:                      # the bird's-eye view: a second image, index and verif
   guided_radius: 1.5      # planar motion puts them (metres) and verified as above
   min_accept_inliers: 40  # a planar fit this strong, its inliers spread over min_spread metres, is
   min_spread: 3.0         # a closure on its own when the panorama's pairs do not verify (0 = never)
+  planar_translation_sd: 0.035      # covariance floors of such a closure (metres; degrees), growing
+  planar_rotation_sd: 0.2           # per metre apart like the verifier's: a planar fit on a 0.4 m
+  planar_translation_sd_per_m: 0.015  # grid is less precise than a 3D fit of panorama pairs
+  planar_rotation_sd_per_m: 0.03
 
 deskew:                   # motion within a sweep: each point moved to the start of its sweep,
                           # the time of a keyframe's stamp and pose (doc/pipeline.md#deskewing)

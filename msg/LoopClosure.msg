@@ -85,8 +85,9 @@ geometry_msgs/Transform transform
 # e^T covariance^-1 e (what the reference backend, ilc_backend's PoseGraph, uses). Estimated
 # from the inlier fit, scaled by verifier.covariance_scale and floored by
 # verifier.min_translation_sd / min_rotation_sd, floors that grow with the distance between the
-# two sensors (verifier.translation_sd_per_m / rotation_sd_per_m), so that it is consistent or
-# a little cautious (mean NEES 5.0 on the simulated default drive, `ilc evaluate`; 6 would be
+# two sensors (verifier.translation_sd_per_m / rotation_sd_per_m); a bird's-eye planar closure
+# (source 2) has floors of its own (bev.planar_*). Consistent or a little cautious: mean NEES
+# 3.3-4.7 on the simulated town drives, 9.8 on the hand-held walk (`ilc evaluate`; 6 would be
 # exact).
 float64[36] covariance
 

@@ -990,12 +990,14 @@ LoopDetector::PairFit LoopDetector::planarClosure(const Features& features,
   v.geometry.line_spread = std::min(gq.line_spread, gm.line_spread);
   const double n = std::max(1, planar.inliers);
   v.rmse = std::sqrt(ssr / n);
-  // Covariance: the verifier's floors (growing with the distance apart) plus the planar fit's
-  // own spread on x, y and yaw; height, roll and pitch come from the ground planes.
+  // Covariance: the planar fit's floors (growing with the distance apart) plus its own spread
+  // on x, y and yaw; height, roll and pitch come from the ground planes.
   const VerifierConfig& vc = config_.verifier;
+  const BevConfig& bc = config_.bev;
   const double apart = pose.translation().norm();
-  const double t_floor = vc.min_translation_sd + vc.translation_sd_per_m * apart;
-  const double r_floor = (vc.min_rotation_sd + vc.rotation_sd_per_m * apart) * M_PI / 180.0;
+  const double t_floor = bc.planar_translation_sd + bc.planar_translation_sd_per_m * apart;
+  const double r_floor =
+      (bc.planar_rotation_sd + bc.planar_rotation_sd_per_m * apart) * M_PI / 180.0;
   const double spread = std::max(v.geometry.line_spread, 0.1);
   const double var_xy = t_floor * t_floor + v.rmse * v.rmse / n;
   const double var_yaw = r_floor * r_floor + v.rmse * v.rmse / (n * spread * spread);

@@ -52,6 +52,17 @@ std::vector<std::string> BevConfig::validate() const {
   if (!(guided_radius > 0.0 && guided_radius <= 10.0)) {
     bad("guided_radius", guided_radius, "above 0, up to 10 m");
   }
+  const auto floor_ok = [](double v) { return v >= 0.0 && std::isfinite(v); };
+  if (!floor_ok(planar_translation_sd))
+    bad("planar_translation_sd", planar_translation_sd, "0 or more metres");
+  if (!floor_ok(planar_rotation_sd))
+    bad("planar_rotation_sd", planar_rotation_sd, "0 or more degrees");
+  if (!floor_ok(planar_translation_sd_per_m)) {
+    bad("planar_translation_sd_per_m", planar_translation_sd_per_m, "0 or more metres per metre");
+  }
+  if (!floor_ok(planar_rotation_sd_per_m)) {
+    bad("planar_rotation_sd_per_m", planar_rotation_sd_per_m, "0 or more degrees per metre");
+  }
   return problems;
 }
 

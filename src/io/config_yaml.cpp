@@ -504,6 +504,10 @@ DetectorSettings detectorSettingsFromYaml(const YAML::Node& node, const std::str
         n.read("min_accept_inliers", b.min_accept_inliers);
         n.read("min_spread", b.min_spread);
         n.read("guided_radius", b.guided_radius);
+        n.read("planar_translation_sd", b.planar_translation_sd);
+        n.read("planar_rotation_sd", b.planar_rotation_sd);
+        n.read("planar_translation_sd_per_m", b.planar_translation_sd_per_m);
+        n.read("planar_rotation_sd_per_m", b.planar_rotation_sd_per_m);
       });
       in.section("deskew", [&](Section& n) {
         DeskewConfig& c = d.deskew;

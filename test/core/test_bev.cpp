@@ -384,6 +384,64 @@ TEST_F(BevRevisitTest, FindsOtherLaneAndOppositeDirectionRevisitsWithTheirPose) 
   }
 }
 
+/// A closure of the planar fit alone is reported with the bird's-eye floors (bev.planar_*), a
+/// fit of panorama pairs with the verifier's: raising the planar floors to 1 m / 5 degrees
+/// raises only the planar closures' covariance, and each closure's diagonal holds its floors.
+TEST_F(BevRevisitTest, PlanarClosuresHaveTheirOwnCovarianceFloors) {
+  std::vector<std::size_t> picked = queries(RevisitCategory::kOtherLaneSameDirection);
+  const std::vector<std::size_t> opposite = queries(RevisitCategory::kOtherLaneOppositeDirection);
+  picked.insert(picked.end(), opposite.begin(), opposite.end());
+  const std::vector<std::size_t> scans = keyframesFor(picked);
+  const auto closures = [&](const LoopDetectorConfig& c) {
+    LoopDetector detector(c);
+    for (const std::size_t k : scans) detector.process(cloud(k).view(), seq_->scanStamp(k));
+    std::vector<LoopClosure> out;
+    for (const std::size_t q : picked) {
+      const DetectionResult r = detector.process(cloud(q).view(), seq_->scanStamp(q));
+      out.insert(out.end(), r.loop_closures.begin(), r.loop_closures.end());
+    }
+    return out;
+  };
+  const LoopDetectorConfig normal = config(true);
+  LoopDetectorConfig wide = normal;
+  wide.bev.planar_translation_sd = 1.0;
+  wide.bev.planar_rotation_sd = 5.0;
+  const std::vector<LoopClosure> a = closures(normal);
+  const std::vector<LoopClosure> b = closures(wide);
+  ASSERT_EQ(a.size(), b.size());  // the floors do not change what is accepted
+  int planar = 0, verifier = 0;
+  const double deg = M_PI / 180.0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a[i].match_id, b[i].match_id);
+    const double apart = a[i].transform.translation().norm();
+    if (closureSource(a[i]) == "bev_planar") {
+      ++planar;
+      const BevConfig& f = normal.bev;
+      const double t = f.planar_translation_sd + f.planar_translation_sd_per_m * apart;
+      const double r = (f.planar_rotation_sd + f.planar_rotation_sd_per_m * apart) * deg;
+      for (int k = 0; k < 3; ++k) {
+        EXPECT_GE(a[i].covariance(k, k), t * t);
+        EXPECT_GE(a[i].covariance(k + 3, k + 3), r * r);
+        EXPECT_GE(b[i].covariance(k, k), 1.0);
+        EXPECT_GE(b[i].covariance(k + 3, k + 3), std::pow(5.0 * deg, 2.0));
+      }
+    } else {
+      ++verifier;
+      const VerifierConfig& f = normal.verifier;
+      const double t = f.min_translation_sd + f.translation_sd_per_m * apart;
+      const double r = (f.min_rotation_sd + f.rotation_sd_per_m * apart) * deg;
+      for (int k = 0; k < 3; ++k) {
+        EXPECT_GE(a[i].covariance(k, k), t * t);
+        EXPECT_GE(a[i].covariance(k + 3, k + 3), r * r);
+      }
+      EXPECT_TRUE(a[i].covariance.isApprox(b[i].covariance, 1e-12));
+    }
+  }
+  std::cout << "[ bev ] " << planar << " planar closures, " << verifier << " of panorama pairs\n";
+  ASSERT_GT(planar, 0);  // the case reaches the planar path
+  ASSERT_GT(verifier, 0);
+}
+
 /// A persistent database keeps the bird's-eye features and index: reopened (snapshot loaded) or
 /// rebuilt from the keyframes (snapshot deleted), it answers the revisits exactly as a detector
 /// in memory; opened with the bird's-eye view off, it is refused by name.

@@ -70,12 +70,12 @@ TEST(GeometricVerifier, RecoversAKnownTransformWithHalfTheCorrespondencesWrong) 
     // with 5 cm noise.
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(r.covariance);
     EXPECT_GT(eig.eigenvalues().minCoeff(), 0.0);
-    // The reported covariance is the fit's plus the floors (0.035 m and 0.2 degrees by
-    // default, plus 0.015 m and 0.03 degrees per metre between the two sensors).
+    // The reported covariance is the fit's plus the floors (0.025 m and 0.14 degrees by
+    // default, plus 0.01 m and 0.02 degrees per metre between the two sensors).
     const Eigen::Matrix<double, 6, 6> fit = fitCovariance(r.transform, q, m, r.inlier_indices);
     const double apart = r.transform.translation().norm();
-    const double floor_t = std::pow(0.035 + 0.015 * apart, 2.0);
-    const double floor_r = std::pow((0.2 + 0.03 * apart) * M_PI / 180.0, 2.0);
+    const double floor_t = std::pow(0.025 + 0.01 * apart, 2.0);
+    const double floor_r = std::pow((0.14 + 0.02 * apart) * M_PI / 180.0, 2.0);
     for (int k = 0; k < 3; ++k) {
       EXPECT_NEAR(r.covariance(k, k), fit(k, k) + floor_t, 1e-12);
       EXPECT_NEAR(r.covariance(k + 3, k + 3), fit(k + 3, k + 3) + floor_r, 1e-12);

@@ -173,7 +173,8 @@ TEST(EvaluateCli, ClosuresAreJudgedByTheirPoseAndTheBackendCorrectsTheOdometry) 
   // Measured (see the closing notes): accepted closures, wrong ones, NEES and the trajectory
   // error before and after are printed in the table above. The covariance floors were chosen on
   // the default drive; here, deskewed, the closures are more accurate than they assume (median
-  // 0.036 m): NEES 1.8. Bound: the standard deviations at most twice too large (6 / 4).
+  // 0.036 m): NEES 2.9 (1.8 before the panorama fits' floors were lowered). Bound: the standard
+  // deviations at most twice too large (6 / 4).
   expectTrustworthyClosures(verified, out, 1.5);
   EXPECT_FALSE(row(j, kDefault, false).contains("closure_pose_error"));
   std::ifstream csv(out + "/queries.csv");
@@ -193,7 +194,7 @@ TEST(EvaluateCli, DefaultDriveMeetsTheTrustGoals) {
                     policy_out = tempDir("town_policy");
   const nlohmann::json j = simulateAndEvaluateWithBackend("--seed 1", sim, out, "--every-scan");
   const nlohmann::json& verified = row(j, kDefault, true);
-  // Measured: 427 accepted, 0 wrong, 1 beyond 0.5 m / 2 deg, NEES 3.6, 1.120 -> 0.152 m. On
+  // Measured: 414 accepted, 0 wrong, 1 beyond 0.5 m / 2 deg, NEES 4.2, 1.120 -> 0.148 m. On
   // the drive the floors were chosen on, NEES at least 3 (variances at most twice too large).
   expectTrustworthyClosures(verified, out, 3.0);
   const nlohmann::json& t = verified["trajectory"];

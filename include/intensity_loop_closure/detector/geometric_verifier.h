@@ -77,10 +77,14 @@ struct VerifierConfig {
   /// 2.7) with every accepted closure of the panorama pipeline. With the bird's-eye view, one
   /// closure per scan (the best fit) and the floors growing with the distance (below), 0.05 m /
   /// 0.3 degrees give 3.6 there and 2.2 on the short route; 0.035 m / 0.2 degrees give 5.0 and
-  /// 3.7 (trajectory errors after the backend 0.166 and 0.109 m).
+  /// 3.7 (trajectory errors after the backend 0.166 and 0.109 m). Since the bird's-eye planar
+  /// closures have floors of their own (BevConfig::planar_translation_sd): 0.025 m / 0.14
+  /// degrees with 0.01 m / 0.02 degrees per metre. With the planar closures' floors, fits of
+  /// the panorama's pairs (seed 1, 3 m keyframes; rms error in x 0.06 m, in yaw 0.13 degrees)
+  /// had a mean NEES of 1.7 and the bird's-eye guided ones 4.1; with these, 2.9 and 7.0.
   double covariance_scale = 1.0;
-  double min_translation_sd = 0.035;  ///< metres
-  double min_rotation_sd = 0.2;       ///< degrees
+  double min_translation_sd = 0.025;  ///< metres
+  double min_rotation_sd = 0.14;      ///< degrees
   /// The floors grow by these per metre between the two sensors: the error of a fit grows
   /// with the change of viewpoint (keypoints of one surface seen from further apart are not
   /// the same points).
@@ -88,11 +92,11 @@ struct VerifierConfig {
   /// scan: mean NEES 8.3 without this growth (bird's-eye guided pairs only; trajectory error
   /// after the backend 0.178 m), 3.4 with 0.025 m / 0.05 degrees (0.157 m); the package's
   /// configuration 2.6 with 0.025 / 0.05 and 3.6 with 0.015 / 0.03 (0.155 and 0.162 m).
-  double translation_sd_per_m = 0.015;  ///< metres per metre
-  double rotation_sd_per_m = 0.03;      ///< degrees per metre
-  int refine_iterations = 3;            ///< re-fit on the inliers and re-collect them at most this
-                                        ///< often, while the MSAC cost (sum of min(e^2, d^2)) falls
-  uint32_t seed = 42;                   ///< RANSAC sampling is deterministic for a seed
+  double translation_sd_per_m = 0.01;  ///< metres per metre
+  double rotation_sd_per_m = 0.02;     ///< degrees per metre
+  int refine_iterations = 3;           ///< re-fit on the inliers and re-collect them at most this
+                                       ///< often, while the MSAC cost (sum of min(e^2, d^2)) falls
+  uint32_t seed = 42;                  ///< RANSAC sampling is deterministic for a seed
 
   /// @brief Problems naming the parameter, its value and the allowed range; empty when valid.
   std::vector<std::string> validate() const;

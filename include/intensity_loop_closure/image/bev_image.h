@@ -51,6 +51,17 @@ struct BevConfig {
   /// Metres around a query keypoint moved by the 2D fit within which its panorama pair is
   /// searched (the fit's error at the far keypoints, ~1 degree at 40 m, fits within it).
   double guided_radius = 1.5;
+  /// Floors of the covariance of such a planar closure on its own (x, y, z in metres; roll,
+  /// pitch, yaw in degrees), growing per metre between the two sensors, as the verifier's
+  /// (VerifierConfig::min_translation_sd): its x, y and yaw come from bird's-eye keypoints on a
+  /// 0.4 m grid, so it is less precise than a 3D fit of panorama pairs. On the simulated drive
+  /// (seed 1, 3 m keyframes) the rms errors of these closures in x and yaw were 0.22 m and
+  /// 0.50 degrees, those of fits of the panorama's pairs 0.06 m and 0.13 degrees; with these
+  /// floors their mean NEES is 5.2.
+  double planar_translation_sd = 0.035;
+  double planar_rotation_sd = 0.2;
+  double planar_translation_sd_per_m = 0.015;
+  double planar_rotation_sd_per_m = 0.03;
 
   /// @brief Problems naming the parameter, its value and the allowed range; empty when valid.
   std::vector<std::string> validate() const;
