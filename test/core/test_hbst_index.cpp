@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <map>
@@ -199,9 +200,19 @@ Scene makeScene(std::size_t places, std::size_t per_place, std::size_t bytes, st
   return scene;
 }
 
+/// A file in a new folder of the temporary folder; the folders go when the tests end.
 std::string tempPath(const std::string& name) {
+  struct Folders {
+    std::vector<std::string> paths;
+    ~Folders() {
+      std::error_code ignored;
+      for (const std::string& p : paths) std::filesystem::remove_all(p, ignored);
+    }
+  };
+  static Folders folders;
   std::string dir = ::testing::TempDir() + "hbst_XXXXXX";
   if (::mkdtemp(dir.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
+  folders.paths.push_back(dir);
   return dir + "/" + name;
 }
 
