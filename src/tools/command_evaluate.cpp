@@ -14,6 +14,7 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <memory>
 #include <set>
@@ -62,6 +63,7 @@ struct EvaluateOptions {
   std::size_t train_max = 3000;
   int voc_k = 10;
   int voc_levels = 5;
+  std::size_t voc_min_split = 50;
   std::size_t voc_max_descriptors = 0;
   double gt_distance = 5.0;
   RevisitCategoryConfig categories;
@@ -464,6 +466,7 @@ void runEvaluate(const EvaluateOptions& o) {
       VocabularyTrainingConfig vc;
       vc.branching = o.voc_k;
       vc.levels = o.voc_levels;
+      vc.min_split = o.voc_min_split;
       vc.max_descriptors = o.voc_max_descriptors;
       Progress training("training " + train_keys[k] + " vocabulary", !o.quiet);
       const auto t0 = std::chrono::steady_clock::now();
@@ -478,6 +481,7 @@ void runEvaluate(const EvaluateOptions& o) {
                                      {"words", voc.wordCount()},
                                      {"k", o.voc_k},
                                      {"levels", o.voc_levels},
+                                     {"min_split", o.voc_min_split},
                                      {"training_s", secondsSince(t0)}};
       for (auto& e : entries) {
         if (e.detector.index == IndexType::kBow && e.detector.vocabulary_path.empty() &&
@@ -1052,6 +1056,11 @@ void addEvaluateCommand(CLI::App& app) {
   cmd->add_option("--voc-levels", o->voc_levels, "Vocabulary depth")
       ->default_val(5)
       ->check(CLI::Range(1, 16));
+  cmd->add_option("--voc-min-split", o->voc_min_split,
+                  "Split a vocabulary node only when it holds at least this many training "
+                  "descriptors (2: DBoW2's rule)")
+      ->default_val(50)
+      ->check(CLI::Range(std::size_t{2}, std::numeric_limits<std::size_t>::max()));
   cmd->add_option("--voc-max-descriptors", o->voc_max_descriptors,
                   "Cluster a random subset of this many descriptors (0 = all)")
       ->default_val(0);

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <iostream>
+#include <limits>
 #include <memory>
 
 #include <nlohmann/json.hpp>
@@ -28,6 +29,7 @@ struct TrainOptions {
   int levels = 5;
   std::size_t max_images = 3000;
   std::size_t max_descriptors = 0;
+  std::size_t min_split = 50;
   uint64_t seed = 1;
   std::string out;
   bool json = false;
@@ -90,6 +92,7 @@ void runTrain(const TrainOptions& o) {
   config.levels = o.levels;
   config.seed = o.seed;
   config.max_descriptors = o.max_descriptors;
+  config.min_split = o.min_split;
   Progress training("training", !o.quiet);
   const auto t1 = std::chrono::steady_clock::now();
   const BowVocabulary vocabulary =
@@ -110,6 +113,7 @@ void runTrain(const TrainOptions& o) {
     j["descriptors"] = total;
     j["k"] = o.k;
     j["levels"] = o.levels;
+    j["min_split"] = o.min_split;
     j["words"] = vocabulary.wordCount();
     j["training_s"] = train_s;
     j["total_s"] = all_s;
@@ -143,6 +147,11 @@ void addTrainVocabularyCommand(CLI::App& app) {
   cmd->add_option("--max-descriptors", o->max_descriptors,
                   "Cluster a random subset of this many descriptors (0 = all)")
       ->default_val(0);
+  cmd->add_option("--min-split", o->min_split,
+                  "Split a node (below the root) only when it holds at least this many training "
+                  "descriptors; smaller ones are words (2: DBoW2's rule)")
+      ->default_val(50)
+      ->check(CLI::Range(std::size_t{2}, std::numeric_limits<std::size_t>::max()));
   cmd->add_option("--seed", o->seed, "Seed of the k-means++ seeding")->default_val(1);
   cmd->add_option("--out,-o", o->out, "Vocabulary file to write")->required();
   cmd->add_flag("--json", o->json, "Print one JSON object");

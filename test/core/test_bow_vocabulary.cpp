@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <iostream>
 #include <random>
 #include <set>
 #include <string>
@@ -242,6 +243,53 @@ TEST(BowVocabulary, DirectIndexGroupsFeaturesByTheirAncestorAtTheLevel) {
   FeatureVector fv;
   EXPECT_THROW(v.transform(image, 4, &bow, &fv), std::invalid_argument);
   EXPECT_THROW(v.transform(image, -1, &bow, &fv), std::invalid_argument);
+}
+
+/// min_split: a node below the root is split only when at least that many training descriptors
+/// reach it. Random descriptors, k-means run to convergence (so that descending the finished
+/// tree puts each training descriptor where the clustering did): every internal node below the
+/// root is reached by at least min_split of them, every word above the last level by fewer.
+TEST(BowVocabulary, NodesAreSplitOnlyWithMinSplitDescriptors) {
+  BinarySource source(2000, 31);
+  std::vector<int> all(2000);
+  for (int i = 0; i < 2000; ++i) all[static_cast<std::size_t>(i)] = i;
+  std::vector<cv::Mat> corpus;
+  const cv::Mat rows = source.copies(all, 0.0);  // 2000 random distinct rows
+  for (int i = 0; i < 20; ++i) corpus.push_back(rows.rowRange(i * 100, (i + 1) * 100).clone());
+  VocabularyTrainingConfig config;  // k = 10, L = 5
+  config.max_iterations = 1000;
+  std::size_t words_dbow2 = 0;
+  for (const std::size_t min_split : {std::size_t{2}, std::size_t{50}, std::size_t{2001}}) {
+    config.min_split = min_split;
+    const BowVocabulary v = trainVocabulary(corpus, config);
+    const VocabularyTree& t = v.tree();
+    std::vector<uint32_t> parent(t.nodeCount(), 0);
+    for (uint32_t n = 0; n < t.nodeCount(); ++n) {
+      for (uint32_t c = 0; c < t.child_count[n]; ++c) parent[t.first_child[n] + c] = n;
+    }
+    std::vector<std::size_t> reached(t.nodeCount(), 0);
+    for (const WordId w : v.quantise(rows)) {
+      for (uint32_t n = v.wordNode(w); n != 0; n = parent[n]) ++reached[n];
+    }
+    for (uint32_t n = 1; n < t.nodeCount(); ++n) {
+      if (t.child_count[n] > 0) {
+        EXPECT_GE(reached[n], min_split) << "internal node " << n << ", min_split " << min_split;
+      } else if (v.nodeDepth(n) < config.levels) {
+        EXPECT_LT(reached[n], min_split) << "word node " << n << ", min_split " << min_split;
+      }
+    }
+    std::cout << "[ vocabulary ] min_split " << min_split << ": " << v.wordCount() << " words\n";
+    if (min_split == 2) {
+      words_dbow2 = v.wordCount();
+      // DBoW2's rule: a word per training descriptor, but for clusters the last level still
+      // holds several of.
+      EXPECT_GT(words_dbow2, 1800U);
+    } else if (min_split == 50) {
+      EXPECT_LT(v.wordCount(), words_dbow2 / 4);
+    } else {
+      EXPECT_EQ(v.wordCount(), 10U);  // the root's k children, none split further
+    }
+  }
 }
 
 TEST(BowVocabulary, DeterministicForASeed) {

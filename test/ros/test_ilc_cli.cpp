@@ -146,6 +146,17 @@ TEST(IlcCli, TrainVocabularyOnKittiAndABag) {
                          out);
   ASSERT_EQ(few.status, 0) << few.out;
   EXPECT_EQ(lastJson(few)["images"], 2);
+  // --min-split above every node's descriptors: only the root is split, into k words.
+  const Result coarse = ilc("train-vocabulary " + data +
+                            "/kitti00/sequences/00 -e orb --k 5 --levels 3 --min-split 100000 "
+                            "-q --json --out " +
+                            out);
+  ASSERT_EQ(coarse.status, 0) << coarse.out;
+  EXPECT_EQ(lastJson(coarse)["words"], 5);
+  EXPECT_EQ(lastJson(coarse)["min_split"], 100000);
+  EXPECT_NE(
+      ilc("train-vocabulary " + data + "/kitti00/sequences/00 --min-split 1 --out " + out).status,
+      0);
   std::remove(out.c_str());
   EXPECT_NE(ilc("train-vocabulary /nonexistent -e orb --out " + out).status, 0);
 }

@@ -147,6 +147,9 @@ std::vector<std::string> VocabularyTrainingConfig::validate() const {
   if (seeding_trials < 0 || seeding_trials > 100) {
     problems.push_back("seeding_trials = " + std::to_string(seeding_trials) + " is outside 0..100");
   }
+  if (min_split < 2) {
+    problems.push_back("min_split = " + std::to_string(min_split) + " must be >= 2");
+  }
   return problems;
 }
 
@@ -219,7 +222,7 @@ BowVocabulary trainVocabulary(const std::vector<cv::Mat>& image_descriptors,
   for (std::size_t head = 0; head < tasks.size(); ++head) {
     const Task task = tasks[head];
     const std::size_t count = task.end - task.begin;
-    bool leaf = task.depth >= levels || (count <= 1 && task.depth > 0);
+    bool leaf = task.depth >= levels || (count < config.min_split && task.depth > 0);
     if (!leaf) {
       DescriptorRows view;
       view.data = rows.data + task.begin * row_bytes;

@@ -24,7 +24,16 @@ struct VocabularyTrainingConfig {
   int max_iterations = 30;  ///< Lloyd iterations per node at most (DBoW2 runs to convergence;
                             ///< the cap bounds the time of the large top-level clusterings)
   int seeding_trials = 0;   ///< k-means++ candidates per seed (KMeansConfig::seeding_trials)
-  uint64_t seed = 1;        ///< the result is identical for identical inputs and seed
+  /// A node below the root is split into k children only when it holds at least this many
+  /// training descriptors (5 per child at k = 10); smaller ones are words. 2 is DBoW2's rule
+  /// (split whatever holds two or more), which on a small training set makes words of one or
+  /// two descriptors. Top-1 place retrieval of FAST-ORB-BoW on the default simulated drive with
+  /// vocabularies of 300-scan training drives (3 drives x 3 k-means seeds): 2 gives 205.7 of
+  /// 404 (62k words), 10 gives 210.6, 20 218.0, 50 220.4 (8.4k words), 100 226.2, 200 230.8 (1.2k
+  /// words); 3000 scans of two drives give 99k words with 2, 52k with 50. Fewer words mean
+  /// longer posting lists, so queries of a large database cost more (doc/evaluation.md).
+  std::size_t min_split = 50;
+  uint64_t seed = 1;  ///< the result is identical for identical inputs and seed
   /// Cluster at most this many descriptors, drawn uniformly at random without replacement
   /// (0 = all). The IDF weights always use every descriptor of every image.
   std::size_t max_descriptors = 0;
