@@ -411,29 +411,27 @@ TEST_F(BevRevisitTest, PlanarClosuresHaveTheirOwnCovarianceFloors) {
   ASSERT_EQ(a.size(), b.size());  // the floors do not change what is accepted
   int planar = 0, verifier = 0;
   const double deg = M_PI / 180.0;
+  // Each of x, y, z holds at least t^2 and each of roll, pitch, yaw r^2 (metres, radians).
+  const auto expectFloors = [](const LoopClosure& c, double t, double r) {
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_GE(c.covariance(k, k), t * t);
+      EXPECT_GE(c.covariance(k + 3, k + 3), r * r);
+    }
+  };
   for (std::size_t i = 0; i < a.size(); ++i) {
     ASSERT_EQ(a[i].match_id, b[i].match_id);
     const double apart = a[i].transform.translation().norm();
     if (closureSource(a[i]) == "bev_planar") {
       ++planar;
       const BevConfig& f = normal.bev;
-      const double t = f.planar_translation_sd + f.planar_translation_sd_per_m * apart;
-      const double r = (f.planar_rotation_sd + f.planar_rotation_sd_per_m * apart) * deg;
-      for (int k = 0; k < 3; ++k) {
-        EXPECT_GE(a[i].covariance(k, k), t * t);
-        EXPECT_GE(a[i].covariance(k + 3, k + 3), r * r);
-        EXPECT_GE(b[i].covariance(k, k), 1.0);
-        EXPECT_GE(b[i].covariance(k + 3, k + 3), std::pow(5.0 * deg, 2.0));
-      }
+      expectFloors(a[i], f.planar_translation_sd + f.planar_translation_sd_per_m * apart,
+                   (f.planar_rotation_sd + f.planar_rotation_sd_per_m * apart) * deg);
+      expectFloors(b[i], 1.0, 5.0 * deg);
     } else {
       ++verifier;
       const VerifierConfig& f = normal.verifier;
-      const double t = f.min_translation_sd + f.translation_sd_per_m * apart;
-      const double r = (f.min_rotation_sd + f.rotation_sd_per_m * apart) * deg;
-      for (int k = 0; k < 3; ++k) {
-        EXPECT_GE(a[i].covariance(k, k), t * t);
-        EXPECT_GE(a[i].covariance(k + 3, k + 3), r * r);
-      }
+      expectFloors(a[i], f.min_translation_sd + f.translation_sd_per_m * apart,
+                   (f.min_rotation_sd + f.rotation_sd_per_m * apart) * deg);
       EXPECT_TRUE(a[i].covariance.isApprox(b[i].covariance, 1e-12));
     }
   }
