@@ -201,8 +201,22 @@ void BM_Query(benchmark::State& state) {
     returned += results.size();
     benchmark::DoNotOptimize(results.data());
   }
+  // Postings a query visits: the summed lengths of its words' posting lists.
+  std::vector<std::size_t> frequency(vocabulary->wordCount(), 0);
+  for (ImageId image = 0; image < db->size(); ++image) {
+    for (const BowEntry& e : db->bowVector(image)) {
+      ++frequency[e.word];
+    }
+  }
+  double visited = 0.0;
+  for (const BowVector& q : queries) {
+    for (const BowEntry& e : q) {
+      visited += static_cast<double>(frequency[e.word]);
+    }
+  }
   state.counters["images"] = static_cast<double>(db->size());
   state.counters["postings"] = static_cast<double>(db->postingCount());
+  state.counters["visited"] = visited / static_cast<double>(queries.size());
 }
 BENCHMARK(BM_Query)->Arg(1000)->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond);
 

@@ -214,6 +214,110 @@ TEST(BowDatabase, QueriesOfDatabasesOfEverySizeInOneThreadAgreeWithBruteForce) {
   }
 }
 
+TEST(BowDatabase, BestResultsAreTheExhaustiveOnesToTheLastBitEvenForNearTies) {
+  // With max_results set, query() ranks by float sums and scores again exactly the images
+  // within the float rounding bound of the max_results-th. Near-duplicates of the query whose
+  // exact scores differ by one float step of one weight (far below the float sum's resolution)
+  // and exact duplicates (a tie broken by the lower id) must come out as the double brute force
+  // orders them, bit for bit, at every cut, exclusion and normalisation.
+  std::mt19937 rng(11);
+  const auto vocabulary = flatVocabulary(500);
+  BowDatabase db(vocabulary);
+  std::vector<BowVector> images;
+  const BowVector target = randomBow(rng, 500, 200);
+  const auto add = [&](const BowVector& v) {
+    images.push_back(v);
+    db.add(v);
+  };
+  for (int i = 0; i < 400; ++i) {
+    add(randomBow(rng, 500, 40));
+    if (i % 4 == 1) {
+      // A copy of the target with three weights moved by up to 1e-5 of their value: its L1
+      // score against the query moves by about 1e-7, one step of a float sum near 1, so that
+      // float sums of its 200 terms often order such copies otherwise than the exact sums.
+      BowVector near = target;
+      std::uniform_real_distribution<float> change(-1e-5F, 1e-5F);
+      for (int j = 0; j < 3; ++j) {
+        BowEntry& e = near[rng() % near.size()];
+        e.weight *= 1.0F + change(rng);
+      }
+      add(near);
+    }
+    if (i % 97 == 3) {
+      add(target);  // exact duplicates: equal scores, the lower id first
+    }
+  }
+  // The query: the target with every fifth weight halved, so that the near-duplicates' min()
+  // terms take their own weight in some words and the query's in others.
+  BowVector q = target;
+  for (std::size_t i = 0; i < q.size(); i += 5) {
+    q[i].weight *= 0.5F;
+  }
+  const auto restricted = [&](std::size_t last) {
+    return std::vector<BowVector>(images.begin(),
+                                  images.begin() + static_cast<std::ptrdiff_t>(last + 1));
+  };
+  int near_tie_ranks = 0;
+  for (const std::size_t keep : {1U, 2U, 3U, 5U, 8U, 13U, 21U, 34U, 55U}) {
+    for (const int64_t max_id : {static_cast<int64_t>(images.size()), int64_t{420}, int64_t{90}}) {
+      for (const bool normalise : {false, true}) {
+        BowQueryOptions options;
+        options.max_results = keep;
+        options.max_image_id = max_id;
+        options.normalise_by_previous = normalise;
+        auto want = bruteForce(
+            restricted(std::min<std::size_t>(images.size() - 1, static_cast<std::size_t>(max_id))),
+            q);
+        const double normaliser = normalise ? l1Score(q, images.back()) : 1.0;
+        for (auto& r : want) {
+          r.score = r.raw_score / normaliser;
+        }
+        if (want.size() > keep) {
+          want.resize(keep);
+        }
+        const auto got = db.query(q, options);
+        const std::string what = "keep " + std::to_string(keep) + ", max id " +
+                                 std::to_string(max_id) + (normalise ? ", normalised" : "");
+        ASSERT_EQ(got.size(), want.size()) << what;
+        for (std::size_t i = 0; i < got.size(); ++i) {
+          EXPECT_EQ(got[i].image, want[i].image) << what << " rank " << i;
+          EXPECT_EQ(got[i].raw_score, want[i].raw_score) << what << " rank " << i;
+          EXPECT_EQ(got[i].score, want[i].score) << what << " rank " << i;
+          if (i > 0 && std::fabs(want[i].raw_score - want[i - 1].raw_score) < 1e-7) {
+            ++near_tie_ranks;
+          }
+        }
+      }
+    }
+  }
+  // The case reached what it tests: many ranks are decided by less than the float resolution.
+  std::printf("[ measure  ] %d ranks within 1e-7 of the one above\n", near_tie_ranks);
+  EXPECT_GT(near_tie_ranks, 50);
+  // min_score applies to the exact score, inclusively: at the first drop of the scores in the
+  // best 40, the higher score and one step above the lower one keep the same images.
+  BowQueryOptions options;
+  options.max_results = 40;
+  const auto top = db.query(q, options);
+  ASSERT_EQ(top.size(), 40U);
+  std::size_t drop = 0;
+  while (drop + 1 < top.size() && top[drop + 1].score == top[drop].score) {
+    ++drop;
+  }
+  ASSERT_LT(drop + 1, top.size());
+  for (const double bound : {top[drop].score, std::nextafter(top[drop + 1].score, 2.0)}) {
+    options.min_score = bound;
+    const auto passing = static_cast<std::size_t>(
+        std::count_if(top.begin(), top.end(), [&](const auto& r) { return r.score >= bound; }));
+    ASSERT_GT(passing, 0U);
+    ASSERT_LT(passing, top.size());
+    const auto got = db.query(q, options);
+    ASSERT_EQ(got.size(), passing) << bound;
+    for (std::size_t i = 0; i < passing; ++i) {
+      EXPECT_EQ(got[i].image, top[i].image);
+    }
+  }
+}
+
 TEST(BowDatabase, NormalisesByThePreviousScan) {
   BowDatabase db(flatVocabulary(10));
   const BowVector q = bowOf({{0, 1.0}, {1, 1.0}, {2, 1.0}, {3, 1.0}});

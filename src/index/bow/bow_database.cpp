@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <stdexcept>
 #include <utility>
 
@@ -75,6 +76,46 @@ double BowDatabase::score(const BowVector& bow, ImageId image) const {
   return l1Score(bow, images_.at(image));
 }
 
+template <typename Sum, typename Term>
+void BowDatabase::accumulate(const BowVector& bow, std::size_t last, Sum* sums, Term term) const {
+  // Only images in a posting list of a query word are visited (the inverted file of T-RO 2012,
+  // Sec. V); lists are in id order, so the images <= last are a prefix of each list.
+  for (std::size_t k = 0; k < bow.size(); ++k) {
+    // On a large database the start of each list is a cache miss, and so is the list itself
+    // when read faster than the hardware prefetcher follows: the list two words ahead, the first
+    // postings of the next one and the postings 160 ahead are asked for in advance.
+    if (k + 2 < bow.size()) {
+      __builtin_prefetch(&index_[bow[k + 2].word]);
+    }
+    if (k + 1 < bow.size()) {
+      const std::vector<Posting>& next = index_[bow[k + 1].word];
+      __builtin_prefetch(next.data());
+      __builtin_prefetch(next.data() + 8);
+    }
+    const float vi = bow[k].weight;
+    const std::vector<Posting>& list = index_[bow[k].word];
+    if (list.empty()) {
+      continue;
+    }
+    const Posting* const first = list.data();
+    const Posting* end = first + list.size();
+    if (list.back().image > last) {
+      // Usually only the newest images are excluded and the cut is near the end of the list.
+      for (int step = 0; step < 16 && end != first && (end - 1)->image > last; ++step) {
+        --end;
+      }
+      if (end != first && (end - 1)->image > last) {
+        end = std::upper_bound(first, end, static_cast<ImageId>(last),
+                               [](ImageId image, const Posting& p) { return image < p.image; });
+      }
+    }
+    for (const Posting* posting = first; posting != end; ++posting) {
+      __builtin_prefetch(posting + 160);
+      sums[posting->image] += term(vi, posting->weight);
+    }
+  }
+}
+
 std::vector<BowQueryResult> BowDatabase::query(const cv::Mat& descriptors,
                                                const BowQueryOptions& options) const {
   return query(vocabulary_->transform(descriptors), options);
@@ -120,39 +161,119 @@ std::vector<BowQueryResult> BowDatabase::query(const BowVector& bow,
       images_.size() - 1, static_cast<std::size_t>(std::min<int64_t>(
                               options.max_image_id, static_cast<int64_t>(images_.size()))));
 
-  // Per-image sums of (|v_i - w_i| - |v_i| - |w_i|) over shared words (T-RO 2012, Eq. 2 in the
-  // form DBoW2 evaluates): only images in a posting list of a query word are visited, and as
-  // lists are in id order the scan of a list stops at the first image newer than max_image_id.
-  std::vector<double> sums(last + 1, 0.0);
-  std::vector<uint8_t> seen(last + 1, 0);
-  std::vector<ImageId> touched;
-  for (const BowEntry& entry : bow) {
-    const double vi = entry.weight;
-    for (const Posting& posting : index_[entry.word]) {
-      if (posting.image > last) {
-        break;
-      }
-      const double wi = posting.weight;
-      sums[posting.image] += std::fabs(vi - wi) - vi - wi;
-      if (seen[posting.image] == 0) {
-        seen[posting.image] = 1;
-        touched.push_back(posting.image);
-      }
-    }
-  }
-  results.reserve(touched.size());
-  for (const ImageId image : touched) {
-    const double raw = -0.5 * sums[image];
-    const double score = raw / normaliser;
-    if (score >= options.min_score) {
-      results.push_back({image, score, raw});
-    }
-  }
   const auto better = [](const BowQueryResult& a, const BowQueryResult& b) {
     return a.score > b.score || (a.score == b.score && a.image < b.image);
   };
-  if (options.max_results > 0 && results.size() > options.max_results) {
-    const auto middle = results.begin() + static_cast<std::ptrdiff_t>(options.max_results);
+  // Relative error bound of a float sum of bow.size() positive terms (Higham, Eq. 4.4) plus that
+  // of the double reference, with a margin.
+  const double delta = 1.01 * static_cast<double>(bow.size()) * (0x1p-24 + 0x1p-53);
+  if (options.max_results == 0 || delta > 1e-3) {
+    // Every image is asked for: exact double sums for all of them.
+    thread_local std::vector<double> sums;
+    sums.assign(last + 1, 0.0);
+    accumulate(bow, last, sums.data(), [](double vi, float w) {
+      const double wi = w;
+      return std::fabs(vi - wi) - vi - wi;
+    });
+    for (std::size_t image = 0; image <= last; ++image) {
+      if (sums[image] < 0.0) {  // each shared word adds -2 min(v_i, w_i) < 0
+        const double raw = -0.5 * sums[image];
+        const double score = raw / normaliser;
+        if (score >= options.min_score) {
+          results.push_back({static_cast<ImageId>(image), score, raw});
+        }
+      }
+    }
+    std::sort(results.begin(), results.end(), better);
+    return results;
+  }
+
+  // The best max_results: the shared words' sums of min(v_i, w_i) (= the L1 score, Eq. 2) are
+  // accumulated in float, half the memory of double that the scattered additions touch, which
+  // sets the cost on a large database. Only images whose float sum is within the rounding bound
+  // of the max_results-th best can be among the best; they are scored again exactly, in
+  // double and in the word order of l1Score(), so the result is the same as an all-double
+  // evaluation, scores to the last bit.
+  thread_local std::vector<float> sums;
+  sums.assign(last + 1, 0.0F);
+  accumulate(bow, last, sums.data(), [](float vi, float wi) { return std::min(vi, wi); });
+  const std::size_t keep = options.max_results;
+  // Images with exact sum S and float sum F: F (1 - delta) <= S <= F (1 + delta), so only those
+  // with F >= (1 - 3 delta) times the keep-th largest F can be among the best. One pass keeps
+  // the keep largest sums in a min-heap and collects every image at or above the gate the heap
+  // gives so far (it only rises); the final gate sorts them out.
+  const auto gate_of = [delta](float kth) {
+    const double gate = static_cast<double>(kth) * (1.0 - 3.0 * delta);
+    auto g = static_cast<float>(gate);
+    return static_cast<double>(g) > gate ? std::nextafter(g, 0.0F) : g;
+  };
+  std::vector<float> best;  // min-heap of the keep largest sums
+  best.reserve(keep);
+  std::vector<ImageId> candidates;
+  float gate = std::numeric_limits<float>::denorm_min();
+  const float* const sum = sums.data();
+  for (std::size_t image = 0; image <= last; ++image) {
+    const float f = sum[image];
+    if (f < gate) {
+      continue;
+    }
+    candidates.push_back(static_cast<ImageId>(image));
+    if (best.size() < keep) {
+      best.push_back(f);
+      std::push_heap(best.begin(), best.end(), std::greater<>());
+    } else if (f > best.front()) {
+      std::pop_heap(best.begin(), best.end(), std::greater<>());
+      best.back() = f;
+      std::push_heap(best.begin(), best.end(), std::greater<>());
+    } else {
+      continue;
+    }
+    if (best.size() == keep) {
+      gate = std::max(gate, gate_of(best.front()));
+    }
+  }
+  if (candidates.empty()) {
+    return results;
+  }
+  // The exact score of a candidate walks its vector against the query's weights by word (0 for
+  // words not in the query, whose term is then exactly 0): the sum of l1Score() without the
+  // merge's branches.
+  thread_local std::vector<float> query_weight;
+  if (query_weight.size() < vocabulary_->wordCount()) {
+    query_weight.assign(vocabulary_->wordCount(), 0.0F);
+  }
+  struct QueryWeights {  // set for the query's words, and 0 again however the scope is left
+    std::vector<float>& weight;
+    const BowVector& bow;
+    QueryWeights(std::vector<float>& w, const BowVector& b) : weight(w), bow(b) {
+      for (const BowEntry& e : bow) weight[e.word] = e.weight;
+    }
+    ~QueryWeights() {
+      for (const BowEntry& e : bow) weight[e.word] = 0.0F;
+    }
+    QueryWeights(const QueryWeights&) = delete;
+    QueryWeights& operator=(const QueryWeights&) = delete;
+  } const set(query_weight, bow);
+  const auto exact = [&](const BowVector& image) {
+    double total = 0.0;
+    for (const BowEntry& e : image) {
+      const double vi = query_weight[e.word];
+      const double wi = e.weight;
+      total += std::fabs(vi - wi) - vi - wi;
+    }
+    return -0.5 * total;
+  };
+  for (const ImageId image : candidates) {
+    if (sum[image] >= gate) {
+      const double raw = exact(images_[image]);
+      const double score = raw / normaliser;
+      if (score >= options.min_score) {
+        results.push_back({image, score, raw});
+      }
+    }
+  }
+  if (results.size() > keep) {
+    const auto middle = results.begin() + static_cast<std::ptrdiff_t>(keep);
     std::partial_sort(results.begin(), middle, results.end(), better);
     results.erase(middle, results.end());
   } else {

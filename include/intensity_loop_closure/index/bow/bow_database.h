@@ -69,8 +69,13 @@ class BowDatabase {
   /// @brief The images sharing words with @p bow, best first (ties: lower id first), with
   /// score >= min_score, at most max_results. The score is accumulated word by word over the
   /// inverted index, s = -1/2 sum over shared words of (|v_i - w_i| - |v_i| - |w_i|), so images
-  /// without a shared word are never visited. Throws std::invalid_argument for invalid options
-  /// or an invalid vector, std::out_of_range for a previous_image_id not in the database.
+  /// without a shared word are never visited. The cost is one addition per posting of the query's
+  /// words; the sums are kept per thread (4 bytes per image, 8 when max_results is 0, and 4 per
+  /// word) and reused. With max_results set they are floats, and the images that can be among
+  /// the best by the float sums' rounding bound are scored again in double: the results are
+  /// those of an all-double evaluation, bit for bit. Throws std::invalid_argument for invalid
+  /// options or an invalid vector, std::out_of_range for a previous_image_id not in the
+  /// database.
   std::vector<BowQueryResult> query(const BowVector& bow,
                                     const BowQueryOptions& options = {}) const;
   /// @brief Transforms @p descriptors and queries.
@@ -116,6 +121,9 @@ class BowDatabase {
   };
 
   void addUnchecked(BowVector bow);
+  /// Adds term(v_i, w_i) to sums[image] for each shared word of @p bow and every image <= last.
+  template <typename Sum, typename Term>
+  void accumulate(const BowVector& bow, std::size_t last, Sum* sums, Term term) const;
 
   std::shared_ptr<const BowVocabulary> vocabulary_;
   std::vector<std::vector<Posting>> index_;  ///< per word, ascending image id
