@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "intensity_loop_closure/detector/descriptor_matcher.h"
 #include "intensity_loop_closure/detector/loop_detector.h"
 #include "intensity_loop_closure/image/panorama_builder.h"
 #include "intensity_loop_closure/sim/lidar_simulator.h"
@@ -164,6 +165,38 @@ BENCHMARK(BM_ProcessWithDatabase)
     ->Unit(benchmark::kMillisecond);
 
 }  // namespace
+
+// The descriptor pairs of verification (matchDescriptors, the default matcher: both directions,
+// ratio 0.95, 64 bits per 256), once per candidate: ORB descriptors of neighbouring scans of
+// the route (about 300 a side), and the same with 500 random 32-byte rows a side, the bird's-eye
+// view's budget.
+void BM_MatchDescriptors(benchmark::State& state) {
+  const MatcherConfig config;
+  std::vector<std::pair<cv::Mat, cv::Mat>> pairs;
+  if (state.range(0) == 0) {
+    const Scans& s = scans();
+    for (std::size_t i = 0; i + 1 < s.keyframes.size(); ++i) {
+      pairs.emplace_back(s.keyframes[i].descriptors, s.keyframes[i + 1].descriptors);
+    }
+  } else {
+    cv::RNG rng(5);
+    for (int i = 0; i < 16; ++i) {
+      cv::Mat a(static_cast<int>(state.range(0)), 32, CV_8UC1), b(a.size(), CV_8UC1);
+      rng.fill(a, cv::RNG::UNIFORM, 0, 256);
+      rng.fill(b, cv::RNG::UNIFORM, 0, 256);
+      pairs.emplace_back(a, b);
+    }
+  }
+  std::size_t k = 0, found = 0, rows = 0;
+  for (auto _ : state) {
+    const auto& p = pairs[k++ % pairs.size()];
+    found += matchDescriptors(p.first, p.second, config).size();
+    rows += static_cast<std::size_t>(p.first.rows);
+  }
+  state.counters["rows"] = static_cast<double>(rows) / static_cast<double>(k);
+  state.counters["pairs"] = static_cast<double>(found) / static_cast<double>(k);
+}
+BENCHMARK(BM_MatchDescriptors)->Arg(0)->Arg(500)->Unit(benchmark::kMicrosecond);
 
 // The keypoint-overlap check of an accepted fit (geometric_verifier.h): every keypoint of the
 // query against every keypoint of the match, 300 a side (ORB's budget), as the detector runs it

@@ -34,6 +34,7 @@
 
 #include "command.h"
 #include "intensity_loop_closure/common/binary_io.h"
+#include "intensity_loop_closure/common/descriptor_distance.h"
 #include "intensity_loop_closure/detector/descriptor_matcher.h"
 #include "intensity_loop_closure/detector/loop_detector.h"
 #include "intensity_loop_closure/eval/ground_truth.h"
@@ -787,6 +788,20 @@ TEST(LoopDetectorMatcher, GivesThePairsOfThePlainRulesForEveryDirectionAndLength
     }
     EXPECT_GT(checked, 500U);  // the cases found pairs to compare
   }
+}
+
+TEST(LoopDetectorMatcher, BothPopcountPathsGiveThePlainRulesPairs) {
+  // matchDescriptors takes AVX-512's vector popcount where the CPU has it, POPCNT otherwise
+  // (vectorPopcount(), chosen once per process). The test above checks the path this process
+  // runs; here the same test runs again in a child process with the vector path ruled out.
+  std::printf("[ measure  ] this process: %s popcount\n",
+              vectorPopcount() ? "AVX-512 vector" : "scalar");
+  const test::CommandResult r = test::runCommand(
+      "ILC_VECTOR_POPCNT=0 /proc/" + std::to_string(::getpid()) +
+      "/exe "
+      "--gtest_filter=LoopDetectorMatcher.GivesThePairsOfThePlainRulesForEveryDirectionAndLength");
+  EXPECT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("[  PASSED  ] 1 test."), std::string::npos) << r.out;
 }
 
 TEST(LoopDetectorMatcher, TheHammingThresholdIsPer256Bits) {

@@ -5,6 +5,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 
 /// Compiles a function twice, with and without the POPCNT instruction, and picks one at load
@@ -19,6 +20,18 @@
 #endif
 #ifndef ILC_POPCNT_CLONES
 #define ILC_POPCNT_CLONES
+#endif
+
+/// Compiles a function for CPUs with AVX-512's vector popcount (VPOPCNTDQ: Ice Lake and later,
+/// Zen 4 and later), where the compiler turns a loop of popcounts over arrays of 64-bit words
+/// into 8 popcounts per instruction. Only on x86-64 with GCC or Clang; such a function is
+/// called only when vectorPopcount() says the CPU has the instructions.
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define ILC_VECTOR_POPCNT_TARGET \
+  __attribute__((target("popcnt,avx2,avx512f,avx512vl,avx512bw,avx512vpopcntdq")))
+#define ILC_HAS_VECTOR_POPCNT_TARGET 1
+#else
+#define ILC_HAS_VECTOR_POPCNT_TARGET 0
 #endif
 
 #if defined(__GNUC__)
@@ -41,6 +54,25 @@ inline bool hardwarePopcount() {
   static const bool kHas = [] {
     __builtin_cpu_init();
     return __builtin_cpu_supports("popcnt") != 0;
+  }();
+  return kHas;
+#else
+  return false;
+#endif
+}
+
+/// @brief Whether this CPU (and its operating system) runs AVX-512 VPOPCNTDQ, i.e. whether an
+/// ILC_VECTOR_POPCNT_TARGET function may be called. ILC_VECTOR_POPCNT=0 in the environment says
+/// no (to compare, or to rule it out).
+inline bool vectorPopcount() {
+#if ILC_HAS_VECTOR_POPCNT_TARGET
+  static const bool kHas = [] {
+    const char* env = std::getenv("ILC_VECTOR_POPCNT");
+    if (env != nullptr && std::strcmp(env, "0") == 0) return false;
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx512f") != 0 && __builtin_cpu_supports("avx512vl") != 0 &&
+           __builtin_cpu_supports("avx512bw") != 0 &&
+           __builtin_cpu_supports("avx512vpopcntdq") != 0 && __builtin_cpu_supports("popcnt") != 0;
   }();
   return kHas;
 #else
