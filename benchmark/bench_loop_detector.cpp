@@ -1,7 +1,7 @@
-// The whole LoopDetector::process() per OS1-64 scan (projection, ORB, HBST query with the
-// exclusion window, verification of the top 5, insertion) against databases of 1k and 10k
-// keyframes, in memory and in a SQLite database directory, with the median and p95 of each
-// stage as counters (milliseconds).
+// The whole LoopDetector::process() per OS1-64 scan (projection, ORB, HBST or bag-of-words query
+// with the exclusion window, verification of the top 5, insertion) against databases of 1k and
+// 10k keyframes, in memory and in a SQLite database directory, with the median and p95 of each
+// stage as counters (milliseconds). The vocabulary is trained on the database scans' features.
 //
 // Scans: simulated OS1-64 revolutions along the default town route (ilc simulate's world).
 // Database: the features of 200 scans of the route, each keyframe a copy of one of them with
@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <memory>
 #include <random>
@@ -22,6 +23,7 @@
 #include "intensity_loop_closure/detector/descriptor_matcher.h"
 #include "intensity_loop_closure/detector/loop_detector.h"
 #include "intensity_loop_closure/image/panorama_builder.h"
+#include "intensity_loop_closure/index/bow/vocabulary_training.h"
 #include "intensity_loop_closure/sim/lidar_simulator.h"
 #include "intensity_loop_closure/sim/sim_sequence.h"
 #include "test_data.h"
@@ -92,10 +94,34 @@ double percentile(std::vector<double> v, double p) {
   return v[i];
 }
 
+/// A vocabulary (k = 10, L = 5, the default training) of the database scans' descriptors, in a
+/// file for LoopDetectorConfig::vocabulary_path (made once per process).
+const std::string& vocabularyFile() {
+  static const struct Vocabulary {
+    std::string dir = tempDir();
+    std::string file = dir + "/vocabulary.bin";
+    Vocabulary() {
+      std::vector<cv::Mat> images;
+      for (const Features& f : scans().keyframes) images.push_back(f.descriptors);
+      trainVocabulary(images, VocabularyTrainingConfig{}).save(file);
+    }
+    ~Vocabulary() {
+      const std::string cmd = "rm -rf '" + dir + "'";
+      if (std::system(cmd.c_str()) != 0) std::fprintf(stderr, "cannot remove %s\n", dir.c_str());
+    }
+  } vocabulary;
+  return vocabulary.file;
+}
+
 void processAt(benchmark::State& state, bool on_disk) {
   const auto keyframes = static_cast<std::size_t>(state.range(0));
+  const bool bow = state.range(1) == 1;
   const Scans& s = scans();
   LoopDetectorConfig config = benchConfig();
+  if (bow) {
+    config.index = IndexType::kBow;
+    config.vocabulary_path = vocabularyFile();
+  }
   std::string dir;
   if (on_disk) {
     dir = tempDir();
@@ -153,14 +179,13 @@ void processAt(benchmark::State& state, bool on_disk) {
 void BM_ProcessInMemory(benchmark::State& state) { processAt(state, false); }
 void BM_ProcessWithDatabase(benchmark::State& state) { processAt(state, true); }
 
+// Arguments: keyframes, index (0: HBST, 1: bag of words).
 BENCHMARK(BM_ProcessInMemory)
-    ->Arg(1000)
-    ->Arg(10000)
+    ->ArgsProduct({{1000, 10000}, {0, 1}})
     ->Iterations(200)
     ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ProcessWithDatabase)
-    ->Arg(1000)
-    ->Arg(10000)
+    ->ArgsProduct({{1000, 10000}, {0, 1}})
     ->Iterations(200)
     ->Unit(benchmark::kMillisecond);
 
