@@ -10,9 +10,10 @@
 
 /// Compiles a function twice, with and without the POPCNT instruction, and picks one at load
 /// time: the baseline x86-64 target has no POPCNT, and the software fallback of
-/// __builtin_popcountll costs several times more in the Hamming loops. The one mechanism for
-/// every Hamming loop of the package (vocabulary tree, k-means, HBST); the always-inline
-/// distances below take the clone's instruction set where they are inlined.
+/// __builtin_popcountll costs several times more in the Hamming loops. Every Hamming loop of the
+/// package (vocabulary tree, k-means, HBST, the matcher) is compiled this way; the always-inline
+/// distances below take the clone's instruction set where they are inlined. The matcher's loops
+/// also have an AVX-512 version (ILC_VECTOR_POPCNT_TARGET below).
 #if defined(__x86_64__) && defined(__has_attribute)
 #if __has_attribute(target_clones)
 #define ILC_POPCNT_CLONES __attribute__((target_clones("popcnt", "default")))

@@ -164,11 +164,13 @@ std::vector<BowQueryResult> BowDatabase::query(const BowVector& bow,
   const auto better = [](const BowQueryResult& a, const BowQueryResult& b) {
     return a.score > b.score || (a.score == b.score && a.image < b.image);
   };
-  // Relative error bound of a float sum of bow.size() positive terms (Higham, Eq. 4.4) plus that
-  // of the double reference, with a margin.
+  // Relative error bound of a float sum of at most bow.size() positive terms (recursive
+  // summation: (n - 1) u / (1 - (n - 1) u) of the exact sum, u = 2^-24), plus that of the double
+  // reference, with a margin.
   const double delta = 1.01 * static_cast<double>(bow.size()) * (0x1p-24 + 0x1p-53);
   if (options.max_results == 0 || delta > 1e-3) {
-    // Every image is asked for: exact double sums for all of them.
+    // Every image is asked for (or a query of over 16k words, beyond the bound's use): exact
+    // double sums for all of them.
     thread_local std::vector<double> sums;
     sums.assign(last + 1, 0.0);
     accumulate(bow, last, sums.data(), [](double vi, float w) {
