@@ -173,10 +173,7 @@ std::vector<BowQueryResult> BowDatabase::query(const BowVector& bow,
     // double sums for all of them.
     thread_local std::vector<double> sums;
     sums.assign(last + 1, 0.0);
-    accumulate(bow, last, sums.data(), [](double vi, float w) {
-      const double wi = w;
-      return std::fabs(vi - wi) - vi - wi;
-    });
+    accumulate(bow, last, sums.data(), [](double vi, float wi) { return l1Term(vi, wi); });
     for (std::size_t image = 0; image <= last; ++image) {
       if (sums[image] < 0.0) {  // each shared word adds -2 min(v_i, w_i) < 0
         const double raw = -0.5 * sums[image];
@@ -258,11 +255,7 @@ std::vector<BowQueryResult> BowDatabase::query(const BowVector& bow,
   } const set(query_weight, bow);
   const auto exact = [&](const BowVector& image) {
     double total = 0.0;
-    for (const BowEntry& e : image) {
-      const double vi = query_weight[e.word];
-      const double wi = e.weight;
-      total += std::fabs(vi - wi) - vi - wi;
-    }
+    for (const BowEntry& e : image) total += l1Term(query_weight[e.word], e.weight);
     return -0.5 * total;
   };
   for (const ImageId image : candidates) {

@@ -17,9 +17,7 @@ double l1Score(const BowVector& a, const BowVector& b) {
     } else if (j->word < i->word) {
       ++j;
     } else {
-      const double vi = i->weight;
-      const double wi = j->weight;
-      sum += std::fabs(vi - wi) - std::fabs(vi) - std::fabs(wi);
+      sum += l1Term(i->weight, j->weight);
       ++i;
       ++j;
     }

@@ -3,6 +3,7 @@
 /// @brief The bag-of-words vector of an image, its direct index, and the L1 similarity score of
 /// DBoW2 (Galvez-Lopez & Tardos, T-RO 2012, Eq. 2).
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -36,6 +37,11 @@ using BowVector = std::vector<BowEntry>;
 /// |v - w|_1 = 2 + sum over shared words of (|v_i - w_i| - |v_i| - |w_i|).
 /// 1 for identical vectors, 0 when no word is shared or either vector is empty.
 double l1Score(const BowVector& a, const BowVector& b);
+
+/// @brief One shared word's term of l1Score() before its factor -1/2, |v - w| - |v| - |w|
+/// (= -2 min(v, w) for positive weights; 0 when either is 0). Every evaluation of the score
+/// (l1Score(), BowDatabase::query()) sums these in word order, so that they agree bit for bit.
+inline double l1Term(double v, double w) { return std::fabs(v - w) - std::fabs(v) - std::fabs(w); }
 
 /// @brief "" when @p bow is sorted, without repeated words, has words < @p word_count and
 /// finite positive weights; otherwise the first problem found.
