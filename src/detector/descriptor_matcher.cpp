@@ -81,15 +81,13 @@ std::vector<std::pair<int, int>> matchWith(int rows_a, int rows_b, const Distanc
   return matchWith(rows_a, rows_b, forward, backward, max_distance, config);
 }
 
-/// The Hamming distances of row @p a to every row of @p b, into @p out (b.rows entries).
+/// The Hamming distances of row @p a to every row of @p b, into @p out (b.rows entries), for
+/// descriptors other than 32 bytes (those go through hamming256Rows()).
 ILC_ALWAYS_INLINE void hammingRow(const uint8_t* a, const cv::Mat& b, std::size_t bytes,
                                   uint16_t* out) {
   const auto rows_b = static_cast<std::size_t>(b.rows);
   const uint8_t* row = b.ptr(0);  // continuous: row j at row + j * bytes
-  if (bytes == 32) {
-    for (std::size_t j = 0; j < rows_b; ++j)
-      out[j] = static_cast<uint16_t>(hammingDistanceFixed<4>(a, row + j * 32));
-  } else if (bytes == 64) {
+  if (bytes == 64) {
     for (std::size_t j = 0; j < rows_b; ++j)
       out[j] = static_cast<uint16_t>(hammingDistanceFixed<8>(a, row + j * 64));
   } else {
